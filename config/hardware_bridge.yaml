@@ -1,0 +1,25 @@
+# hardware_bridge parameters (ROS 2 parameter-file layout):
+#   hardware_bridge --ros-args --params-file config/hardware_bridge.yaml
+# SI units; see docs/udp_protocol.md for the device side.
+hardware_bridge:
+  ros__parameters:
+    # --- DAQ unit (UDP, docs/udp_protocol.md) ---
+    device_host: "127.0.0.1"     # DAQ unit / device_emulator address
+    device_port: 49152           # its UDP port (commands, status)
+    local_host: "127.0.0.1"      # local address for sensor datagrams
+    local_port: 49153            # local UDP port for sensor datagrams
+    keepalive_period: 0.02       # s, the current output is re-sent at least this often
+    # --- safety (drivers/safety.py) ---
+    watchdog_timeout: 0.05       # s, 0 V when no /hydraulic/valve_command within this time
+    sensor_timeout: 0.1          # s, 0 V when no sensor sample within this time
+    soft_limit_min: 0.002        # m, 2 mm above the bottom end: retracting commands zeroed below
+    soft_limit_max: 0.1504       # m, 2 mm below the top of the 0.1524 m stroke: extending commands zeroed above
+    reset_threshold: 0.05        # V, e-stop reset accepted only while |command| is below this
+    # --- calibration (thesis chapter II) ---
+    piston_lvdt_gain: 0.010885714285714286   # m/V, DTR-451: -7..+7 V over 0.1524 m (0.1524/14)
+    piston_lvdt_offset: 0.0762               # m at 0 V (x_p = (V + 7)*0.1524/14)
+    spool_lvdt_gain: 1.0                     # V/V, spool position kept in volts as in the thesis
+    spool_lvdt_offset: 0.0                   # V
+    shunt_resistance: 250.0                  # Ohm, 4-20 mA -> 1-5 V
+    pressure_full_scale: 2068427.1           # Pa at 20 mA: 300 psi, Omega PX215-300GI (table 2.4); 0 Pa at 4 mA
+    publish_supply: true                     # publish /hydraulic/supply/pressure (channel 4)

@@ -1,0 +1,99 @@
+"""Step-by-step wrappers of the estimator and control law for the ROS nodes.
+
+The nodes call these; they call the same numba functions as the simulator
+loop (:mod:`hydraulic_ros.sim.closed_loop`), so a node and the in-process
+simulation compute the same command from the same samples.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .estimators import (
+    FE_F, FE_F_LUGRE, FE_V, FE_X, FE_Z, FE_ZDOT, N_FE, estimator_config, friction_estimator_step,
+)
+from .proportional import ProportionalGains
+from .references import reference_eval
+from .sliding_mode import (
+    CO_B, CO_E, CO_F_HAT, CO_S, CO_U, CO_U_LIN, CO_U_ROB, N_CO, SlidingModeGains, control_law,
+)
+
+
+@dataclass
+class FrictionEstimate:
+    """Output of the friction estimator for one sample (SI units)."""
+
+    position: float  # x_hat [m]
+    velocity: float  # v_hat [m/s]
+    bristle: float  # z [m]
+    bristle_rate: float  # z' [m/s]
+    friction: float  # F_f used by the controller [N]
+    friction_lugre: float  # LuGre model force [N]
+
+
+@dataclass
+class ControlOutput:
+    u: float  # command [V], saturated
+    u_linear: float  # [V]
+    u_robust: float  # [V]
+    s: float  # sliding variable [m/s^2]
+    f_hat: float  # [m/s^3]
+    b: float  # [m/s^3/V]
+    tracking_error: float  # x_d - x_p [m]
+
+
+class FrictionEstimatorCore:
+    """LuGre friction estimator on measured position and pressures (eq. 5.5-5.7)."""
+
+    def __init__(self, params, dt: float = 1e-3, method: str = "observer", observer_bandwidth: float = 100.0,
+                 velocity_filter_time_constant: float = 0.4):
+        self.dt = float(dt)
+        self.P = params.to_array()
+        self.cfg = estimator_config(method, observer_bandwidth, velocity_filter_time_constant, params["mass"], self.dt)
+        self.state = np.zeros(N_FE)
+
+    def set_parameters(self, params) -> None:
+        self.P = params.to_array()
+
+    def reset(self) -> None:
+        self.state[:] = 0.0
+
+    def update(self, x_p: float, p1: float, p2: float) -> FrictionEstimate:
+        friction_estimator_step(self.state, float(x_p), float(p1), float(p2), self.dt, self.P, self.cfg)
+        s = self.state
+        return FrictionEstimate(s[FE_X], s[FE_V], s[FE_Z], s[FE_ZDOT], s[FE_F], s[FE_F_LUGRE])
+
+
+class ControllerCore:
+    """Chapter 6 sliding-mode law (or the proportional baseline) for one sample."""
+
+    def __init__(self, params, gains):
+        self.P = params.to_array()
+        self.set_gains(gains)
+        self._out = np.zeros(N_CO)
+
+    def set_gains(self, gains) -> None:
+        if isinstance(gains, (SlidingModeGains, ProportionalGains)):
+            self.cfg = gains.to_array()  # validates
+        else:
+            self.cfg = np.asarray(gains, dtype=float)
+        self.gains = gains
+
+    def set_parameters(self, params) -> None:
+        self.P = params.to_array()
+
+    def compute(self, x_p: float, p1: float, p2: float, estimate: FrictionEstimate,
+                reference) -> ControlOutput:
+        """``reference``: (x_d, x_d', x_d'', x_d''') or a reference array evaluated at t via ``at``."""
+        xd, xd1, xd2, xd3 = reference
+        o = self._out
+        control_law(self.cfg, self.P, float(x_p), float(estimate.velocity), float(p1), float(p2),
+                    float(estimate.friction), float(estimate.bristle_rate), float(xd), float(xd1), float(xd2),
+                    float(xd3), o)
+        return ControlOutput(o[CO_U], o[CO_U_LIN], o[CO_U_ROB], o[CO_S], o[CO_F_HAT], o[CO_B], o[CO_E])
+
+
+def evaluate_reference(ref_array, t: float):
+    """(x_d, x_d', x_d'', x_d''') of a reference array at time t."""
+    return reference_eval(np.asarray(ref_array, dtype=float), float(t))

@@ -1,0 +1,167 @@
+"""Third-order sliding-mode position controller, thesis chapter 6 (numba).
+
+With the valve taken as instantaneous (x_v = u) the piston obeys
+``x_p''' = f + b u`` (eq. 6.11-6.13). With ``e = x_d - x_p``:
+
+    s = e'' + lambda1 e' + lambda2 e                                  (eq. 6.17)
+    u = (-f_hat + x_d''' + lambda1 e'' + lambda2 e' + K sw(s)) / b     (eq. 6.22, 6.24/6.35; errata)
+    K = F + eta                                                        (eq. 6.31)
+
+``sw`` is ``sgn(s)`` (switching law, eq. 6.24) or ``sat(s/eps)`` (boundary
+layer, eq. 6.35). The acceleration in e'' comes from the measured pressures
+and the friction estimate, ``(p1 A1 - p2 A2 - m g - F_f)/m`` (eq. 3.30);
+
+    f_hat = -(beta v (A1^2/V1 + A2^2/V2) + F_f')/m                     (eq. 6.13)
+    b     = beta Cv (A1 r1/V1 + A2 r2/V2)/m                            (eq. 6.11)
+
+with ``r1, r2`` the square roots of the branch selected by the sign of the
+opening (corrected eq. 6.8/6.9: x_v >= 0 -> sqrt(Ps - p1), sqrt(p2 - Pt);
+x_v < 0 -> sqrt(p1 - Pt), sqrt(Ps - p2)). ``b > 0`` in both branches, so the
+sign of the numerator selects the branch. ``F_f' ~ sigma0 z' + alpha2 x_p''``
+(the sigma1 z'' term is left to the robust part).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..model.parameters import (
+    IDX_A2F, IDX_AREA1, IDX_AREA2, IDX_BETA, IDX_CV, IDX_DP0, IDX_G, IDX_L, IDX_M, IDX_PS, IDX_PT,
+    IDX_S0, IDX_UMAX, IDX_VD1, IDX_VD2,
+)
+from ..model.plant import orifice_root
+
+# controller configuration slots
+CC_KIND, CC_LAW, CC_LAMBDA1, CC_LAMBDA2, CC_ETA, CC_F_BOUND, CC_EPS, CC_KP = range(8)
+N_CC = 8
+KIND_SMC, KIND_PROPORTIONAL = 0.0, 1.0
+LAW_SAT, LAW_SGN = 0.0, 1.0
+SWITCHING_LAWS = {"sat": LAW_SAT, "sgn": LAW_SGN}
+
+# outputs of one control step
+CO_U, CO_U_LIN, CO_U_ROB, CO_S, CO_F_HAT, CO_B, CO_E = range(7)
+N_CO = 7
+
+
+class GainError(ValueError):
+    """Gains that the controller refuses (one-line message)."""
+
+
+@dataclass(frozen=True)
+class SlidingModeGains:
+    """Gains of the chapter 6 law. Thesis: lambda1 8, lambda2 32, eps 0.1,
+    eta 1e4 (step) / 5e4 (sine); ``uncertainty_bound`` is F of eq. 6.31 [m/s^3]."""
+
+    lambda1: float = 8.0
+    lambda2: float = 32.0
+    eta: float = 1.0e4
+    eps: float = 0.1
+    switching_law: str = "sat"
+    uncertainty_bound: float = 0.0
+
+    def validate(self) -> "SlidingModeGains":
+        for name in ("lambda1", "lambda2", "eta", "eps", "uncertainty_bound"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise GainError(f"gain '{name}' = {v!r} must be a finite number")
+        if self.lambda1 <= 0 or self.lambda2 <= 0:
+            # s = e'' + l1 e' + l2 e: e -> 0 on s = 0 only if both are > 0 (Hurwitz)
+            raise GainError(f"lambda1 = {self.lambda1:g}, lambda2 = {self.lambda2:g} make the sliding surface unstable; "
+                            "allowed: lambda1 > 0 and lambda2 > 0")
+        if self.eps <= 0:
+            raise GainError(f"gain 'eps' = {self.eps:g} must be > 0 (boundary-layer thickness, m/s^2)")
+        if self.eta <= 0:
+            raise GainError(f"gain 'eta' = {self.eta:g} must be > 0 m/s^3")
+        if self.uncertainty_bound < 0:
+            raise GainError(f"gain 'uncertainty_bound' = {self.uncertainty_bound:g} must be >= 0 m/s^3")
+        if self.switching_law not in SWITCHING_LAWS:
+            raise GainError(f"switching_law '{self.switching_law}' unknown; allowed: sgn, sat")
+        return self
+
+    def to_array(self) -> np.ndarray:
+        self.validate()
+        c = np.zeros(N_CC)
+        c[CC_KIND] = KIND_SMC
+        c[CC_LAW] = SWITCHING_LAWS[self.switching_law]
+        c[CC_LAMBDA1] = self.lambda1
+        c[CC_LAMBDA2] = self.lambda2
+        c[CC_ETA] = self.eta
+        c[CC_F_BOUND] = self.uncertainty_bound
+        c[CC_EPS] = self.eps
+        return c
+
+
+@njit(cache=True)
+def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
+    """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``."""
+    m = P[IDX_M]
+    a1 = P[IDX_AREA1]
+    a2 = P[IDX_AREA2]
+    beta = P[IDX_BETA]
+    acc = (p1 * a1 - p2 * a2 - m * P[IDX_G] - f_fric) / m
+    e = xd - x_p
+    e1 = xd1 - v_hat
+    e2 = xd2 - acc
+    lam1 = cfg[CC_LAMBDA1]
+    lam2 = cfg[CC_LAMBDA2]
+    s = e2 + lam1 * e1 + lam2 * e
+    v1 = max(P[IDX_VD1] + a1 * x_p, 1e-3 * P[IDX_VD1])
+    v2 = max(P[IDX_VD2] + a2 * (P[IDX_L] - x_p), 1e-3 * P[IDX_VD2])
+    fdot = P[IDX_S0] * zdot_hat + P[IDX_A2F] * acc
+    f_hat = -(beta * v_hat * (a1 * a1 / v1 + a2 * a2 / v2) + fdot) / m
+    if cfg[CC_LAW] == LAW_SGN:
+        sw = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    else:
+        r = s / cfg[CC_EPS]
+        sw = min(max(r, -1.0), 1.0)
+    k = cfg[CC_F_BOUND] + cfg[CC_ETA]
+    n_lin = -f_hat + xd3 + lam1 * e2 + lam2 * e1
+    n_rob = k * sw
+    dP0 = P[IDX_DP0]
+    ps = P[IDX_PS]
+    pt = P[IDX_PT]
+    if n_lin + n_rob >= 0.0:
+        r1 = orifice_root(ps - p1, dP0)
+        r2 = orifice_root(p2 - pt, dP0)
+    else:
+        r1 = orifice_root(p1 - pt, dP0)
+        r2 = orifice_root(ps - p2, dP0)
+    b = beta * P[IDX_CV] * (a1 * max(r1, 1.0) / v1 + a2 * max(r2, 1.0) / v2) / m
+    u_lin = n_lin / b
+    u_rob = n_rob / b
+    umax = P[IDX_UMAX]
+    u = min(max(u_lin + u_rob, -umax), umax)
+    out[CO_U] = u
+    out[CO_U_LIN] = u_lin
+    out[CO_U_ROB] = u_rob
+    out[CO_S] = s
+    out[CO_F_HAT] = f_hat
+    out[CO_B] = b
+    out[CO_E] = e
+
+
+@njit(cache=True)
+def proportional_law(cfg, P, x_p, xd, out):
+    """Thesis' proportional baseline (section 5.4): u = Kp (x_d - x_p), saturated."""
+    umax = P[IDX_UMAX]
+    e = xd - x_p
+    u = min(max(cfg[CC_KP] * e, -umax), umax)
+    out[CO_U] = u
+    out[CO_U_LIN] = u
+    out[CO_U_ROB] = 0.0
+    out[CO_S] = 0.0
+    out[CO_F_HAT] = 0.0
+    out[CO_B] = 0.0
+    out[CO_E] = e
+
+
+@njit(cache=True)
+def control_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
+    """Dispatch on the controller kind (SMC or proportional)."""
+    if cfg[CC_KIND] == KIND_PROPORTIONAL:
+        proportional_law(cfg, P, x_p, xd, out)
+    else:
+        smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out)

@@ -1,0 +1,1 @@
+"""DAQ side of the rig, ROS-free: UDP protocol, calibration, transport, command safety, device emulator."""

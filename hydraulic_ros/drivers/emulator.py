@@ -1,0 +1,286 @@
+"""Device emulator: a stand-in DAQ unit that speaks ``protocol.py`` over UDP.
+
+Backed by :class:`~hydraulic_ros.sim.integrator.PlantSimulator`, it runs at a
+fixed wall-clock rate (default 1 kHz). Each tick it applies the latest command
+datagram received (DAC code -> volts, or exactly 0 V with the NEUTRAL/ESTOP
+flags), advances the plant by one period, adds seeded white sensor noise
+(design page: LVDT 5e-6 m, pressures 2e3 Pa, spool 5e-3 V), converts the
+values to raw ADC counts through the inverse calibration and sends one sensor
+datagram to the bridge.
+
+The device has its own command watchdog (``device_watchdog``, default 0.5 s,
+0 disables): without any command datagram for that long it drives 0 V and sets
+``SENSOR_FLAG_DEVICE_WATCHDOG``. It is a last line of defence, independent of
+the bridge's (much shorter) watchdog.
+
+A status request datagram (``HYDQ``) sent to the device port is answered with a
+JSON status (last applied command, counters, true state): tests use it to see
+what the valve really gets.
+
+    device_emulator --port 49152 --bridge-port 49153 --rate 1000 --position 0.05
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import socket
+import sys
+import threading
+import time
+from collections import deque
+
+import numpy as np
+
+from . import protocol as proto
+from .calibration import Calibration, dac_to_volts, volts_to_counts
+
+NOISE_X_P = 5e-6  # m
+NOISE_P = 2e3  # Pa
+NOISE_X_V = 5e-3  # V
+
+
+class DeviceEmulator:
+    """Emulated DAQ unit. ``start()`` runs it in a thread, ``run()`` in the caller's."""
+
+    def __init__(self, params=None, port: int = 0, bridge_host: str = "127.0.0.1", bridge_port: int = 49153,
+                 rate: float = 1000.0, position: float = 0.05, calibration: Calibration | None = None,
+                 seed: int = 1, noise: bool = True, device_watchdog: float = 0.5, host: str = "127.0.0.1",
+                 history: int = 4096):
+        from ..model.parameters import load_parameters
+        from ..sim.integrator import PlantSimulator
+
+        self.params = params if params is not None else load_parameters()
+        if not (math.isfinite(rate) and 1.0 <= rate <= 20000.0):
+            raise ValueError(f"rate must be within 1..20000 Hz, got {rate}")
+        stroke = self.params["stroke"]
+        if not (math.isfinite(position) and 0.0 <= position <= stroke):
+            raise ValueError(f"position must be within 0..{stroke:g} m (the stroke), got {position}")
+        self.sim = PlantSimulator(self.params, position=position)
+        self.rate = float(rate)
+        self.dt = 1.0 / self.rate
+        self.cal = calibration or Calibration()
+        self.rng = np.random.default_rng(seed)
+        self.noise = bool(noise)
+        self.device_watchdog = float(device_watchdog)
+        self.bridge_addr = (bridge_host, int(bridge_port))
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, int(port)))
+        except OSError as exc:
+            self.sock.close()
+            raise OSError(f"cannot bind UDP port {port}: {exc.strerror}") from None
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self.seq = 0
+        self.u_applied = 0.0
+        self.last_code: int | None = None
+        self.last_flags = 0
+        self.commands = 0
+        self.rx_errors = 0
+        self.overruns = 0
+        self.watchdog_tripped = False
+        self._t_last_cmd: float | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.lock = threading.Lock()
+        self.history: deque = deque(maxlen=history)  # (seq, true state copy, u applied)
+
+    # --- one tick ---------------------------------------------------------------
+    def _drain(self, now: float) -> None:
+        while True:
+            try:
+                data, src = self.sock.recvfrom(2048)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # ICMP unreachable from a previous send: bridge not up yet
+                continue
+            if proto.is_status_request(data):
+                try:
+                    self.sock.sendto(proto.pack_status_reply(self.status()), src)
+                except OSError:
+                    pass
+                continue
+            try:
+                c = proto.unpack_command(data)
+            except proto.ProtocolError:
+                self.rx_errors += 1
+                continue
+            self.commands += 1
+            self._t_last_cmd = now
+            self.last_code, self.last_flags = c.dac_code, c.flags
+            self.u_applied = 0.0 if c.flags & (proto.CMD_FLAG_NEUTRAL | proto.CMD_FLAG_ESTOP) else dac_to_volts(c.dac_code)
+
+    def tick(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
+        with self.lock:
+            self._drain(now)
+            self.watchdog_tripped = (self.device_watchdog > 0 and self._t_last_cmd is not None
+                                     and now - self._t_last_cmd > self.device_watchdog)
+            u = 0.0 if self.watchdog_tripped else self.u_applied
+            y = self.sim.step(u, self.dt)
+            self.seq = (self.seq + 1) & 0xFFFFFFFF
+            self.history.append((self.seq, y.copy(), u))
+            counts = self.counts_for(y)
+            flags = (proto.SENSOR_FLAG_DEVICE_WATCHDOG if self.watchdog_tripped else 0) | \
+                    (proto.SENSOR_FLAG_ESTOP if self.last_flags & proto.CMD_FLAG_ESTOP else 0)
+            data = proto.pack_sensor(self.seq, int(self.sim.t * 1e9), counts, flags)
+        try:
+            self.sock.sendto(data, self.bridge_addr)
+        except OSError:
+            pass
+
+    def counts_for(self, y) -> list[int]:
+        """True state -> raw ADC counts (noise added when enabled)."""
+        x_v, x_p, p1, p2 = float(y[0]), float(y[2]), float(y[4]), float(y[5])
+        ps = float(self.params["supply_pressure"])
+        if self.noise:
+            n = self.rng.standard_normal(5)
+            x_p += NOISE_X_P * n[0]
+            x_v += NOISE_X_V * n[1]
+            p1 += NOISE_P * n[2]
+            p2 += NOISE_P * n[3]
+            ps += NOISE_P * n[4]
+        c = self.cal
+        return [volts_to_counts(c.piston.to_volts(x_p)), volts_to_counts(c.spool.to_volts(x_v)),
+                volts_to_counts(c.p1.to_volts(p1)), volts_to_counts(c.p2.to_volts(p2)),
+                volts_to_counts(c.supply.to_volts(ps))]
+
+    def status(self) -> dict:
+        y = self.sim.state
+        return {"seq": self.seq, "t": self.sim.t, "u_applied": self.u_applied, "dac_code": self.last_code,
+                "flags": self.last_flags, "commands": self.commands, "rx_errors": self.rx_errors,
+                "device_watchdog_tripped": self.watchdog_tripped, "overruns": self.overruns,
+                "x_v": float(y[0]), "x_p": float(y[2]), "v_p": float(y[3]), "p1": float(y[4]), "p2": float(y[5]),
+                "p_supply": float(self.params["supply_pressure"])}
+
+    def true_state(self, seq: int):
+        """``(state, u)`` of the sample ``seq`` (None when no longer in the history)."""
+        with self.lock:
+            for s, y, u in reversed(self.history):
+                if s == seq:
+                    return y, u
+        return None
+
+    # --- loop -------------------------------------------------------------------
+    def run(self, duration: float | None = None) -> None:
+        """Tick at ``rate`` on the wall clock until ``stop()`` or ``duration`` s."""
+        t0 = time.monotonic()
+        nxt = t0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if duration is not None and now - t0 >= duration:
+                break
+            if now < nxt:
+                time.sleep(min(nxt - now, 0.01))
+                continue
+            self.tick(now)
+            nxt += self.dt
+            if now - nxt > 0.02:  # more than 20 ms behind: count and resynchronise
+                self.overruns += 1
+                nxt = now + self.dt
+
+    def start(self) -> "DeviceEmulator":
+        self._thread = threading.Thread(target=self.run, name="device_emulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+
+    def close(self) -> None:
+        self.stop()
+        self.sock.close()
+
+
+def query_status(host: str, port: int, timeout: float = 1.0) -> dict:
+    """Ask a running emulator for its status (raises TimeoutError)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.settimeout(timeout)
+        s.sendto(proto.pack_status_request(), (host, int(port)))
+        deadline = time.monotonic() + timeout
+        while True:
+            s.settimeout(max(1e-3, deadline - time.monotonic()))
+            try:
+                data, _ = s.recvfrom(65536)
+            except socket.timeout:
+                raise TimeoutError(f"no status reply from {host}:{port} within {timeout} s") from None
+            try:
+                return proto.unpack_status_reply(data)
+            except proto.ProtocolError:
+                continue
+    finally:
+        s.close()
+
+
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"{v} outside 1..65535")
+    return v
+
+
+def _float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return v
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="device_emulator", description="Emulated DAQ unit for the hardware bridge (UDP).")
+    ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    ap.add_argument("--port", type=_port, default=49152, help="device UDP port: commands in, status requests (default 49152)")
+    ap.add_argument("--bridge-host", default="127.0.0.1", help="where sensor datagrams go (default 127.0.0.1)")
+    ap.add_argument("--bridge-port", type=_port, default=49153, help="bridge UDP port (default 49153)")
+    ap.add_argument("--rate", type=_float, default=1000.0, help="sample rate, Hz, 1..20000 (default 1000)")
+    ap.add_argument("--params", metavar="FILE", default=None, help="plant parameter file (default: package config)")
+    ap.add_argument("--position", type=_float, default=0.05, help="initial piston position, m (default 0.05)")
+    ap.add_argument("--duration", type=_float, default=None, help="stop after this many seconds (default: run until signalled)")
+    ap.add_argument("--device-watchdog", type=_float, default=0.5, help="device's own command watchdog, s, 0 = off (default 0.5)")
+    ap.add_argument("--seed", type=int, default=1, help="noise seed (default 1)")
+    ap.add_argument("--no-noise", action="store_true", help="send noise-free samples")
+    a = ap.parse_args(argv)
+    if a.duration is not None and a.duration <= 0:
+        ap.error("--duration must be > 0 s")
+    if a.device_watchdog < 0:
+        ap.error("--device-watchdog must be >= 0 s")
+    from ..model.parameters import ParameterError, load_parameters
+
+    try:
+        params = load_parameters(a.params)
+        emu = DeviceEmulator(params, port=a.port, bridge_host=a.bridge_host, bridge_port=a.bridge_port, rate=a.rate,
+                             position=a.position, seed=a.seed, noise=not a.no_noise,
+                             device_watchdog=a.device_watchdog, host=a.host)
+    except (ParameterError, ValueError, OSError) as exc:
+        print(f"device_emulator: error: {exc}", file=sys.stderr)
+        return 2
+
+    def _stop(signum, frame):  # noqa: ARG001
+        emu._stop.set()
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    print(f"device_emulator: port {emu.port}, sending to {a.bridge_host}:{a.bridge_port} at {a.rate:g} Hz", flush=True)
+    try:
+        emu.tick()  # compile/warm the kernels before the timed loop
+        emu.run(a.duration)
+    finally:
+        emu.sock.close()
+    print(f"device_emulator: stopped after {emu.seq} samples, {emu.commands} commands, "
+          f"{emu.rx_errors} bad datagrams, {emu.overruns} overruns", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

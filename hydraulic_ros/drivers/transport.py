@@ -1,0 +1,172 @@
+"""DAQ driver interface and its UDP implementation (protocol in ``protocol.py``).
+
+A driver delivers calibrated samples (:class:`DaqSample`, SI units) and takes
+valve commands in volts; how bytes move is its own business. ``UdpDaqDriver``
+binds ``local_port`` on the local address, accepts sensor datagrams only from
+``(device_host, device_port)`` and sends command datagrams there. Bad or foreign
+datagrams are counted in :attr:`DriverStats`, never raised.
+"""
+from __future__ import annotations
+
+import math
+import select
+import socket
+import time
+from dataclasses import dataclass, field
+
+from . import protocol as proto
+from .calibration import Calibration, counts_to_volts, dac_to_volts, volts_to_dac
+
+
+@dataclass(frozen=True)
+class DaqSample:
+    """One calibrated sensor sample (SI units, pressures gauge)."""
+
+    seq: int
+    device_time_ns: int
+    receive_time: float  # time.monotonic() at reception
+    x_p: float  # m
+    x_v: float  # V (spool LVDT)
+    p1: float  # Pa
+    p2: float  # Pa
+    p_supply: float  # Pa
+    flags: int = 0
+    faults: tuple[str, ...] = ()  # e.g. ("p1_loop",) for a loop current outside 3.6..21 mA
+    counts: tuple[int, ...] = ()
+
+
+@dataclass
+class DriverStats:
+    received: int = 0
+    rx_errors: int = 0  # datagrams refused by the protocol
+    rx_foreign: int = 0  # datagrams from another address than the device
+    lost: int = 0  # gaps in the sequence numbers
+    out_of_order: int = 0  # older than the last accepted (dropped)
+    sent: int = 0
+    last_error: str = ""
+
+
+def calibrate(dgram: proto.SensorDatagram, cal: Calibration, receive_time: float) -> DaqSample:
+    """Raw ADC counts -> SI sample."""
+    v = [counts_to_volts(c) for c in dgram.counts]
+    faults = tuple(name for name, t, ch in (("p1_loop", cal.p1, proto.CH_P1), ("p2_loop", cal.p2, proto.CH_P2),
+                                            ("supply_loop", cal.supply, proto.CH_SUPPLY)) if t.fault(v[ch]))
+    return DaqSample(
+        seq=dgram.seq, device_time_ns=dgram.t_ns, receive_time=receive_time,
+        x_p=cal.piston.to_si(v[proto.CH_PISTON_LVDT]), x_v=cal.spool.to_si(v[proto.CH_SPOOL_LVDT]),
+        p1=cal.p1.to_si(v[proto.CH_P1]), p2=cal.p2.to_si(v[proto.CH_P2]), p_supply=cal.supply.to_si(v[proto.CH_SUPPLY]),
+        flags=dgram.flags, faults=faults, counts=dgram.counts)
+
+
+class DaqDriver:
+    """Interface of a DAQ driver (the hardware bridge only talks to this)."""
+
+    stats: DriverStats
+
+    def open(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def read_sample(self, timeout: float) -> DaqSample | None:
+        """Next calibrated sample, or None after ``timeout`` s without one."""
+        raise NotImplementedError
+
+    def write_command(self, volts: float, neutral: bool = False, estop: bool = False) -> float:
+        """Send a valve command; returns the voltage the device will output."""
+        raise NotImplementedError
+
+
+class UdpDaqDriver(DaqDriver):
+    """DAQ over UDP (loopback or a dedicated Ethernet link)."""
+
+    def __init__(self, device_host: str = "127.0.0.1", device_port: int = 49152, local_port: int = 49153,
+                 calibration: Calibration | None = None, local_host: str = "127.0.0.1"):
+        self.device_host = device_host
+        self.device_port = int(device_port)
+        self.local_port = int(local_port)
+        self.local_host = local_host
+        self.calibration = calibration or Calibration()
+        self.stats = DriverStats()
+        self._sock: socket.socket | None = None
+        self._device_addr: tuple[str, int] | None = None
+        self._last_seq: int | None = None
+        self._tx_seq = 0
+
+    def open(self) -> None:
+        """Bind the local port; raises OSError with a one-line message if that fails."""
+        try:
+            addr = socket.getaddrinfo(self.device_host, self.device_port, socket.AF_INET, socket.SOCK_DGRAM)[0][4]
+        except socket.gaierror as exc:
+            raise OSError(f"device_host {self.device_host!r} does not resolve: {exc.strerror}") from None
+        self._device_addr = (addr[0], int(addr[1]))
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.bind((self.local_host, self.local_port))
+        except OSError as exc:
+            s.close()
+            raise OSError(f"cannot bind UDP local_port {self.local_port}: {exc.strerror}") from None
+        s.setblocking(False)
+        self._sock = s
+        self.local_port = s.getsockname()[1]
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+    def read_sample(self, timeout: float) -> DaqSample | None:
+        if self._sock is None:
+            raise RuntimeError("driver is not open")
+        deadline = time.monotonic() + max(0.0, timeout)
+        while True:
+            remaining = deadline - time.monotonic()
+            try:
+                data, src = self._sock.recvfrom(2048)
+            except BlockingIOError:
+                if remaining <= 0:
+                    return None
+                r, _, _ = select.select([self._sock], [], [], remaining)
+                if not r:
+                    return None
+                continue
+            except OSError:  # e.g. ICMP port unreachable from an earlier send, closed socket
+                if remaining <= 0:
+                    return None
+                continue
+            now = time.monotonic()
+            if src != self._device_addr:
+                self.stats.rx_foreign += 1
+                continue
+            try:
+                d = proto.unpack_sensor(data)
+            except proto.ProtocolError as exc:
+                self.stats.rx_errors += 1
+                self.stats.last_error = str(exc)
+                continue
+            if self._last_seq is not None:
+                if not proto.seq_newer(d.seq, self._last_seq):
+                    self.stats.out_of_order += 1
+                    continue
+                self.stats.lost += ((d.seq - self._last_seq) & 0xFFFFFFFF) - 1
+            self._last_seq = d.seq
+            self.stats.received += 1
+            return calibrate(d, self.calibration, now)
+
+    def write_command(self, volts: float, neutral: bool = False, estop: bool = False) -> float:
+        if self._sock is None:
+            raise RuntimeError("driver is not open")
+        if not math.isfinite(volts):
+            volts, neutral = 0.0, True
+        neutral = neutral or estop or volts == 0.0
+        code = volts_to_dac(volts)
+        flags = (proto.CMD_FLAG_NEUTRAL if neutral else 0) | (proto.CMD_FLAG_ESTOP if estop else 0)
+        self._tx_seq = (self._tx_seq + 1) & 0xFFFFFFFF
+        data = proto.pack_command(self._tx_seq, time.monotonic_ns(), code, flags)
+        try:
+            self._sock.sendto(data, self._device_addr)
+            self.stats.sent += 1
+        except OSError as exc:
+            self.stats.last_error = f"send failed: {exc.strerror}"
+        return 0.0 if neutral else dac_to_volts(code)

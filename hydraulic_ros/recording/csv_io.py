@@ -1,0 +1,320 @@
+"""Recording CSV files: the :class:`Recording` container, reading, validation, writing.
+
+Format (design: recordings-and-diagnosis.md, "Recording (CSV)"): one header
+line, one row per sample, comma separated, SI units, uniform sampling. Columns
+``t, u, x_v, x_p, p1, p2`` are required, ``x_ref`` and ``p_s`` optional; other
+columns are ignored. Lines starting with ``#`` before the header are skipped.
+
+Every problem raises :class:`RecordingError` with a one-line message naming
+the file and, where it applies, the column and row (row 1 = first data row;
+the file line number is given too).
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import units
+
+REQUIRED_COLUMNS = ("t", "u", "x_v", "x_p", "p1", "p2")
+OPTIONAL_COLUMNS = ("x_ref", "p_s")
+ALL_COLUMNS = REQUIRED_COLUMNS + OPTIONAL_COLUMNS
+MIN_SAMPLES = 3
+SAMPLING_TOLERANCE = 0.01  # relative deviation of a step from the median step
+
+
+class RecordingError(ValueError):
+    """A recording cannot be used; the message is one line naming file, column, row."""
+
+
+@dataclass
+class Recording:
+    """One recording in SI units (design: recordings-and-diagnosis.md).
+
+    ``t`` s, ``u`` V, ``x_v`` V, ``x_p`` m, ``p1``/``p2`` Pa gauge; ``x_ref`` m and
+    ``p_s`` Pa are ``None`` when not recorded. ``source`` is the file it came from.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    x_v: np.ndarray
+    x_p: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+    x_ref: np.ndarray | None = None
+    p_s: np.ndarray | None = None
+    source: str = field(default="")
+
+    def __post_init__(self):
+        n = None
+        for name in ALL_COLUMNS:
+            v = getattr(self, name)
+            if v is None:
+                continue
+            a = np.asarray(v, dtype=float).reshape(-1) if np.ndim(v) <= 1 else None
+            if a is None:
+                raise RecordingError(f"column '{name}' of {self.source or 'recording'} must be one-dimensional")
+            if n is None:
+                n = a.size
+            elif a.size != n:
+                raise RecordingError(
+                    f"column '{name}' of {self.source or 'recording'} has {a.size} samples, 't' has {n}")
+            object.__setattr__(self, name, a)
+        self.source = str(self.source)
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def dt(self) -> float:
+        """Median sample step, s (nan with fewer than 2 samples)."""
+        return float(np.median(np.diff(self.t))) if self.t.size > 1 else float("nan")
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]``, s."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Column names present, in file order."""
+        return tuple(c for c in ALL_COLUMNS if getattr(self, c) is not None)
+
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """``{name: array}`` for the columns present, in file order."""
+        return {c: getattr(self, c) for c in self.columns}
+
+    def slice(self, t_start: float | None = None, t_end: float | None = None) -> "Recording":
+        """Samples with ``t_start <= t <= t_end`` (either bound may be None), as a new Recording."""
+        mask = np.ones(self.n, dtype=bool)
+        if t_start is not None:
+            mask &= self.t >= t_start
+        if t_end is not None:
+            mask &= self.t <= t_end
+        cols = {c: v[mask].copy() for c, v in self.to_columns().items()}
+        return Recording(**cols, source=self.source)
+
+
+# ----------------------------------------------------------------------------- reading
+
+def read_recording(path, min_duration_s: float = 0.0, *, stroke: float = units.DEFAULT_STROKE,
+                   check_sampling: bool = True, check_units: bool = True) -> Recording:
+    """Read and validate a recording: a CSV file or a rosbag2 directory.
+
+    A directory (or a ``metadata.yaml`` inside one) is read as a rosbag2 of the
+    node graph's topics (:func:`hydraulic_ros.recording.rosbag_io.read_rosbag`).
+    Raises :class:`RecordingError` (one line) on any problem.
+    """
+    path = os.fspath(path)
+    if os.path.isdir(path) or os.path.basename(path) == "metadata.yaml":
+        from .rosbag_io import read_rosbag
+
+        bag = os.path.dirname(path) if os.path.basename(path) == "metadata.yaml" else path
+        return read_rosbag(bag, min_duration_s=min_duration_s, stroke=stroke,
+                           check_sampling=check_sampling, check_units=check_units)
+    rec = _parse_csv(path)
+    validate_recording(rec, min_duration_s, stroke=stroke, check_sampling=check_sampling,
+                       check_units=check_units)
+    return rec
+
+
+def _read_text(path: str, what: str = "recording") -> str:
+    if not os.path.exists(path):
+        raise RecordingError(f"{what} file not found: {path}")
+    if os.path.isdir(path):
+        raise RecordingError(f"{what} path is a directory, expected a CSV file: {path}")
+    try:
+        with open(path, "r", encoding="utf-8", newline="") as fh:
+            return fh.read()
+    except UnicodeDecodeError as exc:
+        raise RecordingError(f"{what} file {path} is not a text CSV file (byte {exc.start} is not UTF-8)") from None
+    except OSError as exc:
+        raise RecordingError(f"cannot read {what} file {path}: {exc.strerror or exc}") from None
+
+
+def _split_table(text: str, path: str, what: str):
+    """(header names, header line number, [(line number, cells)]) skipping '#' and blank lines."""
+    header = None
+    header_line = 0
+    rows = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        cells = [c.strip() for c in s.split(",")]
+        if header is None:
+            header = cells
+            header_line = lineno
+        else:
+            rows.append((lineno, cells))
+    if header is None:
+        raise RecordingError(f"{what} file {path} is empty (no header line)")
+    return header, header_line, rows
+
+
+def find_columns(header, wanted_required, wanted_optional, path: str) -> dict[str, int]:
+    """Map column names to header indices; one-line error for a missing or duplicated one.
+
+    A missing column's message suggests a close unused header name (difflib),
+    e.g. ``column 'x_p' missing in rec.csv (found 'xp'; did you mean it?)``.
+    """
+    index: dict[str, int] = {}
+    for i, name in enumerate(header):
+        if name in index and name in (*wanted_required, *wanted_optional):
+            raise RecordingError(f"column '{name}' appears twice in {path} (header columns {index[name] + 1} and {i + 1})")
+        index.setdefault(name, i)
+    known = set(wanted_required) | set(wanted_optional)
+    unused = [h for h in header if h not in known]
+    for name in wanted_required:
+        if name not in index:
+            close = difflib.get_close_matches(name, unused, n=1, cutoff=0.5)
+            if not close:  # case or separator differences: 'X_P', 'x-p'
+                norm = {h.lower().replace("-", "_").replace(" ", ""): h for h in unused}
+                if name in norm:
+                    close = [norm[name]]
+            hint = f" (found '{close[0]}'; did you mean it?)" if close else \
+                f" (header has: {', '.join(header) if header else 'nothing'})"
+            raise RecordingError(f"column '{name}' missing in {path}{hint}")
+    return {name: index[name] for name in (*wanted_required, *wanted_optional) if name in index}
+
+
+def parse_table(path: str, required, optional=(), what: str = "recording") -> tuple[dict[str, np.ndarray], int]:
+    """Read a CSV table's named columns as float arrays; one-line errors. Returns (columns, header line)."""
+    text = _read_text(path, what)
+    header, header_line, rows = _split_table(text, path, what)
+    cols = find_columns(header, required, optional, path)
+    if not rows:
+        raise RecordingError(f"{what} file {path} has a header but no data rows")
+    need = max(cols.values()) + 1
+    data = {name: np.empty(len(rows)) for name in cols}
+    for r, (lineno, cells) in enumerate(rows, start=1):
+        if len(cells) < need:
+            missing = [n for n, i in cols.items() if i >= len(cells)][0]
+            raise RecordingError(
+                f"row {r} (line {lineno}) of {path} has {len(cells)} cells, column '{missing}' is missing there")
+        for name, i in cols.items():
+            cell = cells[i]
+            try:
+                data[name][r - 1] = float(cell)
+            except ValueError:
+                raise RecordingError(
+                    f"non-numeric value {cell!r} in column '{name}', row {r} (line {lineno}) of {path}") from None
+    return data, header_line
+
+
+def _parse_csv(path: str) -> Recording:
+    data, header_line = parse_table(path, REQUIRED_COLUMNS, OPTIONAL_COLUMNS)
+    rec = Recording(**data, source=path)
+    rec._header_line = header_line  # for line numbers in validation messages
+    return rec
+
+
+# ----------------------------------------------------------------------------- validation
+
+def _where(rec: Recording, i: int) -> str:
+    """'row k (line L)' for a CSV, 'sample k (t = ...)' otherwise; i is 0-based."""
+    hl = getattr(rec, "_header_line", None)
+    if hl is not None:
+        return f"row {i + 1} (line {hl + 1 + i})"
+    return f"sample {i + 1} (t = {rec.t[i]:.9g} s)"
+
+
+def validate_recording(rec: Recording, min_duration_s: float = 0.0, *, stroke: float = units.DEFAULT_STROKE,
+                       check_sampling: bool = True, check_units: bool = True,
+                       tolerance: float = SAMPLING_TOLERANCE) -> None:
+    """Raise :class:`RecordingError` (one line) if ``rec`` is unusable.
+
+    Checks, in order: finite values, strictly increasing time, enough samples,
+    uniform sampling (every step within ``tolerance`` of the median step),
+    ``min_duration_s``, and plainly wrong units (see :mod:`.units`).
+    """
+    src = rec.source or "recording"
+    for name, v in rec.to_columns().items():
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            i = int(bad[0])
+            raise RecordingError(
+                f"{'NaN' if math.isnan(v[i]) else 'infinite value'} in column '{name}', {_where(rec, i)} of {src}"
+                + (f" ({bad.size} such rows)" if bad.size > 1 else ""))
+    n = rec.n
+    if n >= 2:
+        steps = np.diff(rec.t)
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise RecordingError(
+                f"time not strictly increasing in {src} at {_where(rec, i)}: t = {rec.t[i]:.9g} s after {rec.t[i - 1]:.9g} s")
+    if n < MIN_SAMPLES:
+        raise RecordingError(f"too few samples in {src}: {n}, need at least {MIN_SAMPLES}")
+    if check_sampling:
+        steps = np.diff(rec.t)
+        med = float(np.median(steps))
+        bad = np.flatnonzero(np.abs(steps - med) > tolerance * med)
+        if bad.size:
+            i = int(bad[0]) + 1
+            kind = "gap" if steps[i - 1] > med else "short step"
+            raise RecordingError(
+                f"uneven sampling in {src} at {_where(rec, i)}: step {steps[i - 1]:.6g} s, median {med:.6g} s "
+                f"({kind}, more than {tolerance * 100:g} % off; {bad.size} such steps)")
+    if rec.duration < min_duration_s:
+        raise RecordingError(
+            f"recording {src} is too short: {rec.duration:.6g} s of data, need at least {min_duration_s:g} s")
+    if check_units:
+        problems = [
+            units.pressure_unit_problem("p1", rec.p1, rec.p2),
+            units.pressure_unit_problem("p2", rec.p2, rec.p1),
+            units.pressure_unit_problem("p_s", rec.p_s) if rec.p_s is not None else None,
+            units.position_unit_problem("x_p", rec.x_p, stroke),
+            units.position_unit_problem("x_ref", rec.x_ref, stroke) if rec.x_ref is not None else None,
+            units.voltage_unit_problem("x_v", rec.x_v),
+            units.voltage_unit_problem("u", rec.u),
+        ]
+        for p in problems:
+            if p:
+                raise RecordingError(f"{p} in {src}")
+
+
+# ----------------------------------------------------------------------------- writing
+
+def atomic_write_text(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and os.replace."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def recording_csv_text(rec: Recording) -> str:
+    """The CSV text of ``rec``: header ``t,u,x_v,x_p,p1,p2[,x_ref][,p_s]``, shortest round-trip floats."""
+    cols = rec.to_columns()
+    lists = [v.tolist() for v in cols.values()]
+    lines = [",".join(cols)]
+    lines.extend(",".join(map(repr, row)) for row in zip(*lists))
+    return "\n".join(lines) + "\n"
+
+
+def write_recording_csv(rec: Recording, path) -> None:
+    """Write ``rec`` as a recording CSV atomically (tmp file + os.replace), full float precision."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise RecordingError(f"cannot write {path}: folder {folder} does not exist")
+    atomic_write_text(path, recording_csv_text(rec))

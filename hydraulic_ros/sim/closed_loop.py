@@ -1,0 +1,296 @@
+"""Fixed-step simulation runners (numba): closed loop, open loop, batch.
+
+Each control period ``dt`` (default 1 ms): sample and measure the plant (with
+optional seeded noise, quantisation and sensor artefacts), run the friction
+estimator and the control law (the same numba functions the ROS nodes call),
+then advance the plant with the command held (ROS2 Rosenbrock substeps). A
+valve transport delay in the parameters shifts the held command exactly.
+
+Log columns are ``LOG_COLUMNS``; :class:`SimResult` wraps them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from ..control.estimators import (
+    FE_F, FE_V, FE_Z, FE_ZDOT, N_FE, estimator_config, friction_estimator_step,
+)
+from ..control.references import REF_START, reference_eval
+from ..control.sliding_mode import (
+    CO_B, CO_F_HAT, CO_S, CO_U, CO_U_LIN, CO_U_ROB, N_CO, control_law,
+)
+from ..model.parameters import IDX_VDELAY
+from ..model.plant import N_STATE, P1, P2, XP, XV, rest_state
+from .integrator import advance
+
+LOG_COLUMNS = (
+    "t", "x_v_true", "x_v_dot_true", "x_p_true", "v_p_true", "p1_true", "p2_true", "z_true",
+    "x_p", "p1", "p2", "x_v", "u", "u_linear", "u_robust", "s", "x_ref", "v_hat", "F_f_hat",
+    "z_hat", "f_hat", "b",
+)
+L = {name: i for i, name in enumerate(LOG_COLUMNS)}
+N_LOG = len(LOG_COLUMNS)
+
+# sensor configuration slots
+SC_STD_XP, SC_STD_P1, SC_STD_P2, SC_STD_XV, SC_Q_XP, SC_Q_P1, SC_Q_P2, SC_Q_XV, SC_LAG_XP, SC_OFF_P1, SC_OFF_P2 = range(11)
+N_SC = 11
+# typical sensor noise of plant-model.md (standard deviations at 1 kHz)
+TYPICAL_NOISE = {"x_p": 5e-6, "p1": 2e3, "p2": 2e3, "x_v": 5e-3}
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Measurement model: white noise std [SI], quantisation step [SI] (0 = none),
+    first-order lag of the position signal [s], pressure offsets [Pa]."""
+
+    noise_x_p: float = 0.0
+    noise_p1: float = 0.0
+    noise_p2: float = 0.0
+    noise_x_v: float = 0.0
+    quant_x_p: float = 0.0
+    quant_p1: float = 0.0
+    quant_p2: float = 0.0
+    quant_x_v: float = 0.0
+    position_lag: float = 0.0
+    offset_p1: float = 0.0
+    offset_p2: float = 0.0
+
+    @classmethod
+    def typical(cls, **kw) -> "SensorModel":
+        """Noise levels of plant-model.md."""
+        base = dict(noise_x_p=TYPICAL_NOISE["x_p"], noise_p1=TYPICAL_NOISE["p1"], noise_p2=TYPICAL_NOISE["p2"],
+                    noise_x_v=TYPICAL_NOISE["x_v"])
+        base.update(kw)
+        return cls(**base)
+
+    def to_array(self) -> np.ndarray:
+        return np.array([self.noise_x_p, self.noise_p1, self.noise_p2, self.noise_x_v, self.quant_x_p,
+                         self.quant_p1, self.quant_p2, self.quant_x_v, self.position_lag, self.offset_p1,
+                         self.offset_p2], dtype=float)
+
+
+@njit(cache=True)
+def _quantise(v, q):
+    if q > 0.0:
+        return q * np.floor(v / q + 0.5)
+    return v
+
+
+@njit(cache=True)
+def _noise(std):
+    if std > 0.0:
+        return std * np.random.standard_normal()
+    return 0.0
+
+
+@njit(cache=True)
+def _measure(y, sc, lag_state, dt, meas):
+    """Measured (x_p, p1, p2, x_v) of the true state y; lag_state[0] carries the position lag."""
+    xp = y[XP]
+    if sc[SC_LAG_XP] > 0.0:
+        a = np.exp(-dt / sc[SC_LAG_XP])
+        lag_state[0] = a * lag_state[0] + (1.0 - a) * xp
+        xp = lag_state[0]
+    meas[0] = _quantise(xp + _noise(sc[SC_STD_XP]), sc[SC_Q_XP])
+    meas[1] = _quantise(y[P1] + sc[SC_OFF_P1] + _noise(sc[SC_STD_P1]), sc[SC_Q_P1])
+    meas[2] = _quantise(y[P2] + sc[SC_OFF_P2] + _noise(sc[SC_STD_P2]), sc[SC_Q_P2])
+    meas[3] = _quantise(y[XV] + _noise(sc[SC_STD_XV]), sc[SC_Q_XV])
+
+
+@njit(cache=True)
+def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
+    """Advance over [t, t+dt] applying the command delayed by P[IDX_VDELAY] (u_hist[j] = u at step j)."""
+    d = P[IDX_VDELAY]
+    if d <= 0.0:
+        advance(t, y, u_hist[k], dt, n_sub, P, work, J, piv)
+        return
+    nd = int(np.floor(d / dt + 1e-9))
+    frac = d / dt - nd
+    i_new = k - nd
+    i_old = i_new - 1
+    u_new = u_hist[i_new] if i_new >= 0 else 0.0
+    u_old = u_hist[i_old] if i_old >= 0 else 0.0
+    if frac > 1e-9:
+        n1 = max(1, int(np.ceil(n_sub * frac)))
+        advance(t, y, u_old, frac * dt, n1, P, work, J, piv)
+        n2 = max(1, n_sub - n1)
+        advance(t + frac * dt, y, u_new, (1.0 - frac) * dt, n2, P, work, J, piv)
+    else:
+        advance(t, y, u_new, dt, n_sub, P, work, J, piv)
+
+
+@njit(cache=True)
+def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_sub, sc, seed, log):
+    """Closed-loop run; fills ``log`` (n_steps, N_LOG)."""
+    if seed >= 0:
+        np.random.seed(seed)
+    y = y0.copy()
+    work = np.zeros((5, N_STATE))
+    J = np.zeros((N_STATE, N_STATE))
+    piv = np.zeros(N_STATE, dtype=np.int64)
+    est = np.zeros(N_FE)
+    out = np.zeros(N_CO)
+    meas = np.zeros(4)
+    lag = np.array([y0[XP]])
+    u_hist = np.zeros(n_steps)
+    for k in range(n_steps):
+        t = k * dt
+        _measure(y, sc, lag, dt, meas)
+        friction_estimator_step(est, meas[0], meas[1], meas[2], dt, P_model, est_cfg)
+        xd, xd1, xd2, xd3 = reference_eval(ref, t)
+        control_law(ctrl, P_model, meas[0], est[FE_V], meas[1], meas[2], est[FE_F], est[FE_ZDOT],
+                    xd, xd1, xd2, xd3, out)
+        u = out[CO_U]
+        u_hist[k] = u
+        row = log[k]
+        row[0] = t
+        for i in range(N_STATE):
+            row[1 + i] = y[i]
+        row[8] = meas[0]
+        row[9] = meas[1]
+        row[10] = meas[2]
+        row[11] = meas[3]
+        row[12] = u
+        row[13] = out[CO_U_LIN]
+        row[14] = out[CO_U_ROB]
+        row[15] = out[CO_S]
+        row[16] = xd
+        row[17] = est[FE_V]
+        row[18] = est[FE_F]
+        row[19] = est[FE_Z]
+        row[20] = out[CO_F_HAT]
+        row[21] = out[CO_B]
+        _advance_delayed(t, y, u_hist, k, dt, n_sub, P_plant, work, J, piv)
+
+
+@njit(cache=True)
+def open_loop_kernel(P_plant, u_seq, y0, dt, n_sub, sc, seed, log):
+    """Open-loop run with the command sequence u_seq (one value per step)."""
+    if seed >= 0:
+        np.random.seed(seed)
+    y = y0.copy()
+    work = np.zeros((5, N_STATE))
+    J = np.zeros((N_STATE, N_STATE))
+    piv = np.zeros(N_STATE, dtype=np.int64)
+    meas = np.zeros(4)
+    lag = np.array([y0[XP]])
+    n_steps = u_seq.shape[0]
+    for k in range(n_steps):
+        t = k * dt
+        _measure(y, sc, lag, dt, meas)
+        row = log[k]
+        for i in range(N_LOG):
+            row[i] = 0.0
+        row[0] = t
+        for i in range(N_STATE):
+            row[1 + i] = y[i]
+        row[8] = meas[0]
+        row[9] = meas[1]
+        row[10] = meas[2]
+        row[11] = meas[3]
+        row[12] = u_seq[k]
+        _advance_delayed(t, y, u_seq, k, dt, n_sub, P_plant, work, J, piv)
+
+
+@njit(cache=True, parallel=True)
+def closed_loop_batch_kernel(P_batch, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_sub, sc, out):
+    """Closed loop for each row of P_batch (noise-free); out[b] = (x_p_true, x_ref, u) per step."""
+    nb = P_batch.shape[0]
+    for b in prange(nb):
+        log = np.zeros((n_steps, N_LOG))
+        closed_loop_kernel(P_batch[b], P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_sub, sc, -1, log)
+        for k in range(n_steps):
+            out[b, k, 0] = log[k, 3]
+            out[b, k, 1] = log[k, 16]
+            out[b, k, 2] = log[k, 12]
+
+
+@dataclass
+class SimResult:
+    """Simulation log: ``columns[name]`` arrays (names of ``LOG_COLUMNS``), SI units."""
+
+    log: np.ndarray
+    dt: float
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.log[:, L[name]]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.log[:, 0]
+
+    @property
+    def state(self) -> np.ndarray:
+        """True state (n, 7): x_v, x_v', x_p, v_p, p1, p2, z."""
+        return self.log[:, 1:8]
+
+    def to_recording_columns(self) -> dict:
+        """Columns of the recording format (recordings-and-diagnosis.md): measured signals."""
+        cols = {"t": self.t, "u": self["u"], "x_v": self["x_v"], "x_p": self["x_p"], "p1": self["p1"], "p2": self["p2"]}
+        if self.meta.get("closed_loop"):
+            cols["x_ref"] = self["x_ref"]
+        return cols
+
+
+def _as_array(obj):
+    return obj.to_array() if hasattr(obj, "to_array") else np.asarray(obj, dtype=float)
+
+
+def simulate_closed_loop(params, controller, reference, duration: float, dt: float = 1e-3, model_params=None,
+                         estimator=None, initial_position: float | None = None, initial_state=None,
+                         sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 2) -> SimResult:
+    """Closed-loop run of ``controller`` (SlidingModeGains / ProportionalGains) tracking ``reference``.
+
+    ``params`` is the true plant, ``model_params`` the controller's model
+    (default: the same). Returns a :class:`SimResult`."""
+    if not (duration > 0 and np.isfinite(duration)):
+        raise ValueError(f"duration = {duration} must be > 0 s")
+    if not (dt > 0 and np.isfinite(dt)):
+        raise ValueError(f"dt = {dt} must be > 0 s")
+    model_params = model_params or params
+    ref = _as_array(reference)
+    if initial_state is None:
+        x0 = ref[REF_START] if initial_position is None else initial_position
+        initial_state = rest_state(params, x0)
+    n = int(round(duration / dt))
+    log = np.zeros((n, N_LOG))
+    est_cfg = estimator if estimator is not None else estimator_config()
+    sc = (sensors or SensorModel()).to_array()
+    closed_loop_kernel(params.to_array(), model_params.to_array(), _as_array(controller), _as_array(est_cfg), ref,
+                       np.asarray(initial_state, float), n, float(dt), int(n_sub), sc, int(seed), log)
+    return SimResult(log, dt, {"closed_loop": True})
+
+
+def simulate_open_loop(params, u, dt: float = 1e-3, initial_position: float = 0.05, initial_state=None,
+                       sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 2) -> SimResult:
+    """Open-loop run with the valve command sequence ``u`` [V], one value per step ``dt``."""
+    u = np.ascontiguousarray(u, dtype=float)
+    if u.ndim != 1 or u.size == 0:
+        raise ValueError("u must be a non-empty 1-D sequence of valve commands [V]")
+    if initial_state is None:
+        initial_state = rest_state(params, initial_position)
+    log = np.zeros((u.size, N_LOG))
+    sc = (sensors or SensorModel()).to_array()
+    open_loop_kernel(params.to_array(), u, np.asarray(initial_state, float), float(dt), int(n_sub), sc, int(seed), log)
+    return SimResult(log, dt, {"closed_loop": False})
+
+
+def simulate_batch(param_sets, controller, reference, duration: float, dt: float = 1e-3, model_params=None,
+                   estimator=None, initial_position: float | None = None, n_sub: int = 2) -> np.ndarray:
+    """Noise-free closed loop for many plants at once (numba prange over the variants).
+    Returns (n_variants, n_steps, 3): true x_p, x_ref, u."""
+    model_params = model_params or param_sets[0]
+    ref = _as_array(reference)
+    x0 = ref[REF_START] if initial_position is None else initial_position
+    y0 = rest_state(param_sets[0], x0)
+    n = int(round(duration / dt))
+    Pb = np.array([p.to_array() for p in param_sets])
+    out = np.zeros((len(param_sets), n, 3))
+    est_cfg = estimator if estimator is not None else estimator_config()
+    closed_loop_batch_kernel(Pb, model_params.to_array(), _as_array(controller), _as_array(est_cfg), ref, y0, n,
+                             float(dt), int(n_sub), SensorModel().to_array(), out)
+    return out

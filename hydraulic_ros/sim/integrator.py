@@ -1,0 +1,187 @@
+"""Stiff-stable fixed-step integrator for the plant (numba).
+
+The plant is stiff: bristle damping puts a pole near -(sigma1+alpha2)/m
+(-2.2e4 1/s at the default, -1.6e6 1/s at the top of the thesis' range) and
+the valve poles sit near -2000 1/s. An explicit method would need microsecond
+steps. We use the L-stable, second-order Rosenbrock method ROS2 (Verwer et al.
+1999, gamma = 1 + 1/sqrt(2)) with the analytic Jacobian: one LU of
+``I - gamma h J`` and two solves per substep, stable for any stiffness and
+accurate at two substeps per 1 ms control step (see test_sim_accuracy). Where
+the velocity reverses, the friction's slope jumps (|v| in eq. 5.5) and a
+linearly implicit step can overshoot; an embedded error estimate catches
+those substeps and retries them smaller (counted, see ``advance``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..model.plant import N_STATE, plant_jacobian, plant_rhs
+
+GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+
+
+@njit(cache=True)
+def lu_factor_inplace(A, piv):
+    """LU with partial pivoting of a small dense matrix, in place."""
+    n = A.shape[0]
+    for k in range(n):
+        p = k
+        amax = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > amax:
+                amax = abs(A[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = tmp
+        d = A[k, k]
+        for i in range(k + 1, n):
+            if A[i, k] != 0.0:
+                f = A[i, k] / d
+                A[i, k] = f
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+
+
+@njit(cache=True)
+def lu_solve_inplace(LU, piv, b):
+    n = LU.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= LU[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= LU[i, j] * b[j]
+        b[i] = s / LU[i, i]
+
+
+# error weights of the embedded estimate: absolute tolerances per state
+# (x_v V, x_v' V/s, x_p m, v_p m/s, p1 Pa, p2 Pa, z m) and a relative one
+ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-8])
+RTOL = 1e-4
+MIN_SUBSTEP_FRACTION = 1.0 / 64.0
+
+
+@njit(cache=True)
+def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
+    """One ROS2 step of size h from (t, y) with u held; the result goes to work[2].
+
+    Returns the weighted RMS of the embedded error estimate y_2 - y_1 with
+    y_1 = y + h k1 (the linearly implicit Euler solution). work: (5, N_STATE)."""
+    n = N_STATE
+    k1 = work[0]
+    k2 = work[1]
+    ynew = work[2]
+    ytmp = work[3]
+    plant_jacobian(t, y, u, P, J)
+    gh = GAMMA * h
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = -gh * J[i, j]
+        J[i, i] += 1.0
+    lu_factor_inplace(J, piv)
+    plant_rhs(t, y, u, P, k1)
+    lu_solve_inplace(J, piv, k1)
+    for i in range(n):
+        ytmp[i] = y[i] + h * k1[i]
+    plant_rhs(t + h, ytmp, u, P, k2)
+    for i in range(n):
+        k2[i] = k2[i] - 2.0 * k1[i]
+    lu_solve_inplace(J, piv, k2)
+    err = 0.0
+    for i in range(n):
+        ynew[i] = y[i] + 1.5 * h * k1[i] + 0.5 * h * k2[i]
+        e = 0.5 * h * (k1[i] + k2[i]) / (atol[i] + rtol * abs(ynew[i]))
+        err += e * e
+    return np.sqrt(err / n)
+
+
+@njit(cache=True)
+def advance(t, y, u, dt, n_sub, P, work, J, piv):
+    """Advance y from t over dt with u held (in place).
+
+    Nominal substep dt/n_sub; a substep whose embedded error estimate exceeds
+    the tolerance (it happens where the velocity reverses and the friction
+    switches branch) is retried at a quarter of its size, down to
+    dt/n_sub/64; the step grows back once the error is small. Returns the
+    number of substeps taken."""
+    h_nom = dt / n_sub
+    h_min = h_nom * MIN_SUBSTEP_FRACTION
+    h = h_nom
+    tt = 0.0
+    steps = 0
+    while tt < dt * (1.0 - 1e-12):
+        if tt + h > dt:
+            h = dt - tt
+        err = ros2_step(t + tt, y, u, h, P, work, J, piv, ATOL, RTOL)
+        if err > 1.0 and h > h_min * 1.0001:
+            h = max(h * 0.25, h_min)
+            continue
+        for i in range(N_STATE):
+            y[i] = work[2, i]
+        tt += h
+        steps += 1
+        if err < 0.1 and h < h_nom:
+            h = min(2.0 * h, h_nom)
+    return steps
+
+
+def make_workspace():
+    """Scratch arrays for :func:`advance`."""
+    return np.zeros((5, N_STATE)), np.zeros((N_STATE, N_STATE)), np.zeros(N_STATE, dtype=np.int64)
+
+
+class PlantSimulator:
+    """Stateful plant for step-by-step use (plant_sim node, device emulator).
+
+    ``sim = PlantSimulator(params, position=0.05); sim.step(u, 1e-3)`` advances
+    the true state with the command held; ``sim.state`` is the 7-vector
+    ``(x_v, x_v', x_p, v_p, p1, p2, z)``. A valve transport delay in the
+    parameters is applied to the command history here.
+    """
+
+    def __init__(self, params, position: float = 0.0, state=None, n_sub: int = 4, t0: float = 0.0):
+        from ..model.plant import rest_state
+
+        self.params = params
+        self.P = params.to_array()
+        self.state = np.array(state, dtype=float) if state is not None else rest_state(params, position)
+        self.t = float(t0)
+        self.n_sub = int(n_sub)
+        self._work, self._J, self._piv = make_workspace()
+        self._delay = float(params["valve_delay"])
+        self._u_hist: list[tuple[float, float]] = []
+
+    def step(self, u: float, dt: float) -> np.ndarray:
+        u = float(u)
+        if not np.isfinite(u):
+            u = 0.0
+        if self._delay > 0.0:
+            self._u_hist.append((self.t, u))
+            # command in force at t - delay (held between samples)
+            t_eff = self.t - self._delay
+            u_eff = 0.0
+            for ts, us in self._u_hist:
+                if ts <= t_eff + 1e-12:
+                    u_eff = us
+                else:
+                    break
+            while len(self._u_hist) > 2 and self._u_hist[1][0] <= t_eff:
+                self._u_hist.pop(0)
+            u = u_eff
+        advance(self.t, self.state, u, float(dt), self.n_sub, self.P, self._work, self._J, self._piv)
+        self.t += dt
+        return self.state

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hydraulic_ros</name>
+  <version>0.1.0</version>
+  <description>Sliding-mode position control of a proportional-valve hydraulic cylinder with LuGre friction
+    (Wondimu 2006): plant model, simulator, ROS 2 node graph, identification and model-discrepancy diagnosis.</description>
+  <maintainer email="dev@hydraulic-ros.invalid">hydraulic_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- numba (pip: numba) compiles the stiff simulator; rosbags (pip: rosbags) reads/writes rosbag2 without ROS -->
+  <exec_depend>python3-numba</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,252 @@
+"""Helpers for tests over real DDS (shared by every ``test_nodes_*`` / graph test).
+
+Isolation: at import this module picks one ``ROS_DOMAIN_ID`` per test run
+(random in 1..200) and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` in this
+process; :func:`ros_env` gives the same environment to every subprocess.
+(``ROS_LOCALHOST_ONLY`` is ignored by this rclpy.) Import it before any
+``rclpy.init``.
+
+Typical use::
+
+    from rosutil import RosHarness, start_node, free_udp_ports
+
+    def test_x(tmp_path):
+        dev, loc = free_udp_ports(2)
+        procs = []
+        try:
+            procs.append(start_node("hydraulic_ros.drivers.emulator", ["--port", str(dev), ...], log_dir=tmp_path))
+            procs.append(start_node("hydraulic_ros.nodes.hardware_bridge", ros_params={"device_port": dev}, log_dir=tmp_path))
+            with RosHarness() as h:
+                js = h.collect(JointState, topics.JOINT_STATES, SENSOR_QOS)
+                pub = h.node.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
+                h.wait_for_subscribers(pub)
+                h.spin_until(lambda: len(js) > 10, timeout=10)
+        finally:
+            stop_all(procs)
+
+``RosHarness`` uses its own ``rclpy.Context``, so it never clashes with other
+tests' ``rclpy.init()``.
+"""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Callable, Iterable
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOMAIN_ID = random.SystemRandom().randint(1, 200)
+ROS_ENV = {
+    "ROS_DOMAIN_ID": str(DOMAIN_ID),
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache")),
+    "PYTHONUNBUFFERED": "1",
+    "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
+    "RCUTILS_COLORIZED_OUTPUT": "0",
+}
+os.environ.update(ROS_ENV)
+
+
+def ros_env(extra: dict | None = None) -> dict:
+    """Environment for a node subprocess: this one plus the isolation variables and ``extra``."""
+    env = dict(os.environ)
+    env.update(ROS_ENV)
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    if extra:
+        env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def free_udp_ports(n: int = 1) -> list[int]:
+    """``n`` distinct UDP ports free on 127.0.0.1 right now (bound together, then released)."""
+    socks = []
+    try:
+        for _ in range(n):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            socks.append(s)
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+def _ros_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+class NodeProcess:
+    """A node or tool running in a subprocess; output goes to ``log_path``."""
+
+    def __init__(self, cmd: list[str], env: dict, log_path: str, name: str):
+        self.cmd, self.name, self.log_path = cmd, name, log_path
+        self._log = open(log_path, "wb")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT, cwd=ROOT,
+                                     start_new_session=True)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.proc.poll()
+
+    def output(self) -> str:
+        """Everything the process printed so far (stdout and stderr)."""
+        if not self._log.closed:
+            self._log.flush()
+        with open(self.log_path, "rb") as fh:
+            return fh.read().decode("utf-8", "replace")
+
+    def wait_for_output(self, text: str, timeout: float = 15.0) -> bool:
+        """True once ``text`` appears in the output; False on timeout or if the process died."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output():
+                return True
+            if self.proc.poll() is not None:
+                return text in self.output()
+            time.sleep(0.05)
+        return False
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> int:
+        """Send ``sig``, wait up to ``timeout`` s, then SIGKILL. Returns the exit code."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(sig)
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5.0)
+            except ProcessLookupError:
+                pass
+        self._log.close()
+        return self.proc.returncode
+
+
+def start_node(module: str, args: Iterable[str] = (), *, ros_params: dict | None = None,
+               params_file: str | None = None, ros_args: Iterable[str] = (), env: dict | None = None,
+               log_dir: str | None = None, name: str | None = None) -> NodeProcess:
+    """Run ``module.main()`` (e.g. ``"hydraulic_ros.nodes.hardware_bridge"``) with ``sys.executable``.
+
+    ``args`` go first; ``ros_params`` (``-p name:=value``), ``params_file`` and
+    ``ros_args`` are appended after ``--ros-args``. ``env``: extra variables.
+    The module needs a ``main()`` returning an exit code; no ``__main__`` guard needed.
+    """
+    cmd = [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())", *args]
+    extra = list(ros_args)
+    if params_file:
+        extra += ["--params-file", params_file]
+    for k, v in (ros_params or {}).items():
+        extra += ["-p", f"{k}:={_ros_value(v)}"]
+    if extra:
+        cmd += ["--ros-args", *extra]
+    name = name or module.rsplit(".", 1)[-1]
+    log_dir = log_dir or tempfile.mkdtemp(prefix="rosutil_")
+    log_path = os.path.join(str(log_dir), f"{name}_{os.getpid()}_{time.monotonic_ns()}.log")
+    return NodeProcess(cmd, ros_env(env), log_path, name)
+
+
+def stop_all(procs: Iterable[NodeProcess], sig: int = signal.SIGINT) -> dict[str, int]:
+    """Stop every process (SIGINT, then SIGKILL after 5 s); returns name -> exit code. Use in ``finally``."""
+    codes = {}
+    for p in procs:
+        try:
+            codes[p.name] = p.stop(sig)
+        except Exception:  # noqa: BLE001 - teardown must reach every process
+            try:
+                p.proc.kill()
+            except Exception:  # noqa: BLE001
+                pass
+    return codes
+
+
+def run_tool(module: str, args: Iterable[str] = (), timeout: float = 30.0, env: dict | None = None):
+    """Run ``module.main()`` to completion: ``CompletedProcess`` with text stdout/stderr."""
+    cmd = [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())", *args]
+    return subprocess.run(cmd, env=ros_env(env), capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+class Collector(list):
+    """Messages of one topic, as ``(time.monotonic(), msg)`` pairs, appended by a subscription."""
+
+    def __init__(self, node, msg_type, topic: str, qos):
+        super().__init__()
+        self.sub = node.create_subscription(msg_type, topic, lambda m: self.append((time.monotonic(), m)), qos)
+
+    def msgs(self) -> list:
+        return [m for _, m in self]
+
+    def since(self, t: float) -> list:
+        return [m for tm, m in self if tm >= t]
+
+
+class RosHarness:
+    """A test-side node in a private ``rclpy.Context``; use as a context manager."""
+
+    def __init__(self, name: str = "test_harness"):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def __enter__(self) -> "RosHarness":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        try:
+            self.executor.shutdown()
+            self.node.destroy_node()
+        finally:
+            self.context.try_shutdown()
+
+    def collect(self, msg_type, topic: str, qos) -> Collector:
+        return Collector(self.node, msg_type, topic, qos)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``predicate()`` is true (True) or ``timeout`` s pass (False)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(predicate())
+
+    def wait_for_subscribers(self, pub, count: int = 1, timeout: float = 10.0) -> bool:
+        """Spin until ``pub`` is matched by ``count`` subscriptions (call before publishing)."""
+        return self.spin_until(lambda: pub.get_subscription_count() >= count, timeout)
+
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 10.0) -> bool:
+        """Spin until ``topic`` has ``count`` publishers in the graph."""
+        return self.spin_until(lambda: self.node.count_publishers(topic) >= count, timeout)
+
+    def publish_until(self, pub, msg, predicate: Callable[[], bool], period: float = 0.01, timeout: float = 5.0) -> bool:
+        """Publish ``msg`` every ``period`` s while spinning, until ``predicate()`` or timeout."""
+        end = time.monotonic() + timeout
+        nxt = 0.0
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            if time.monotonic() >= nxt:
+                pub.publish(msg)
+                nxt = time.monotonic() + period
+            self.executor.spin_once(timeout_sec=min(0.005, period))
+        return bool(predicate())

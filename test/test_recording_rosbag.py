@@ -1,0 +1,190 @@
+"""rosbag2 recordings of the graph's topics (design: recordings-and-diagnosis.md; topics.py)."""
+import os
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+from hydraulic_ros import topics
+from hydraulic_ros.model.parameters import load_parameters
+from hydraulic_ros.recording import (Recording, RecordingError, read_recording, read_rosbag,
+                                     write_recording_csv, write_rosbag)
+from hydraulic_ros.recording.rosbag_io import FLOAT64, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, write_raw_bag
+from hydraulic_ros.sim.integrator import PlantSimulator
+
+DT = 1e-3
+N = 200
+
+
+@pytest.fixture(scope="module")
+def sim_rec():
+    params = load_parameters()
+    sim = PlantSimulator(params, position=0.05)
+    t = 0.5 + np.arange(N) * DT
+    u = np.where(np.arange(N) >= 20, -1.5, 0.0)
+    s = np.array([sim.step(uk, DT).copy() for uk in u])
+    return Recording(t=t, u=u, x_v=s[:, 0], x_p=s[:, 2], p1=s[:, 4], p2=s[:, 5],
+                     x_ref=np.where(np.arange(N) >= 50, 0.04, 0.05), p_s=np.full(N, 1.37895e6))
+
+
+def test_round_trip_csv_bag_csv(sim_rec, tmp_path):
+    csv1 = tmp_path / "a.csv"
+    write_recording_csv(sim_rec, csv1)
+    rec1 = read_recording(csv1)
+    write_rosbag(rec1, tmp_path / "bag")
+    rec2 = read_recording(tmp_path / "bag")  # a folder is read as a bag
+    assert rec2.columns == rec1.columns
+    np.testing.assert_allclose(rec2.t, rec1.t, rtol=0, atol=1e-9)  # stamps are integer ns
+    for c in ("u", "x_v", "x_p", "p1", "p2", "x_ref", "p_s"):
+        np.testing.assert_array_equal(getattr(rec2, c), getattr(rec1, c), err_msg=c)
+    assert rec1.x_p[-1] < rec1.x_p[0]  # negative command retracts
+    csv2 = tmp_path / "b.csv"
+    write_recording_csv(rec2, csv2)
+    rec3 = read_recording(csv2)
+    for c in rec1.columns:
+        np.testing.assert_allclose(getattr(rec3, c), getattr(rec1, c), rtol=0, atol=1e-9)
+    # also via the metadata.yaml path
+    assert read_recording(tmp_path / "bag" / "metadata.yaml").n == N
+
+
+def test_bag_contents(sim_rec, tmp_path):
+    write_rosbag(sim_rec, tmp_path / "bag")
+    with Reader(tmp_path / "bag") as r:
+        conns = {c.topic: c.msgtype for c in r.connections}
+        assert conns == {topics.JOINT_STATES: JOINT_STATE, topics.CHAMBER_1_PRESSURE: FLUID_PRESSURE,
+                         topics.CHAMBER_2_PRESSURE: FLUID_PRESSURE, topics.SUPPLY_PRESSURE: FLUID_PRESSURE,
+                         topics.VALVE_COMMAND: FLOAT64, topics.SETPOINT: FLOAT64}
+        assert r.message_count == 6 * N
+        seen = {}
+        for conn, stamp, data in r.messages():
+            if conn.topic in seen:
+                continue
+            msg = TYPESTORE.deserialize_cdr(data, conn.msgtype)
+            seen[conn.topic] = (stamp, msg)
+    stamp0 = int(round(0.5 * 1e9))
+    js_stamp, js = seen[topics.JOINT_STATES]
+    assert js_stamp == stamp0 and js.header.stamp.sec == 0 and js.header.stamp.nanosec == 500_000_000
+    assert list(js.name) == ["piston", "spool"]
+    assert list(js.position) == [sim_rec.x_p[0], sim_rec.x_v[0]]
+    assert list(js.velocity) == [0.0, 0.0] and list(js.effort) == [0.0, 0.0]
+    st, p1 = seen[topics.CHAMBER_1_PRESSURE]
+    assert st == stamp0 and p1.header.stamp.nanosec == 500_000_000
+    assert p1.fluid_pressure == sim_rec.p1[0] and p1.variance == 0.0
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]  # temporary folder removed
+
+
+def test_existing_bag_not_overwritten(sim_rec, tmp_path):
+    (tmp_path / "bag").mkdir()
+    with pytest.raises(RecordingError, match="exists already, not overwriting"):
+        write_rosbag(sim_rec, tmp_path / "bag")
+    assert os.listdir(tmp_path / "bag") == []
+
+
+def _hdr(ns):
+    Header, Time = TYPESTORE.types["std_msgs/msg/Header"], TYPESTORE.types["builtin_interfaces/msg/Time"]
+    return Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="")
+
+
+def _js(ns, x_p, x_v, names=("spool", "piston")):
+    JS = TYPESTORE.types[JOINT_STATE]
+    pos = {"piston": x_p, "spool": x_v, names[0]: x_v, names[1]: x_p} if "piston" not in names else \
+        {"piston": x_p, "spool": x_v}
+    return (topics.JOINT_STATES, JOINT_STATE,
+            TYPESTORE.serialize_cdr(JS(header=_hdr(ns), name=list(names),
+                                       position=np.array([pos[n] for n in names]),
+                                       velocity=np.zeros(2), effort=np.zeros(2)), JOINT_STATE))
+
+
+def _fp(topic, ns, p):
+    FP = TYPESTORE.types[FLUID_PRESSURE]
+    return topic, FLUID_PRESSURE, TYPESTORE.serialize_cdr(FP(header=_hdr(ns), fluid_pressure=p, variance=0.0),
+                                                          FLUID_PRESSURE)
+
+
+def _f64(topic, v):
+    return topic, FLOAT64, TYPESTORE.serialize_cdr(TYPESTORE.types[FLOAT64](data=v), FLOAT64)
+
+
+def _bag(path, items):
+    """items: (receive_ns, (topic, msgtype, data))."""
+    write_raw_bag(path, [(tp, mt, rx, d) for rx, (tp, mt, d) in sorted(items, key=lambda x: x[0])])
+    return path
+
+
+MS = 1_000_000
+
+
+def _sensor_items(n, skip=(), delay=300_000):
+    """Samples every 1 ms from 10 ms; pressures arrive late (receive = stamp + delay)."""
+    items = []
+    for k in range(n):
+        ns = 10 * MS + k * MS
+        items.append((ns + 100_000, _js(ns, 0.05 + 1e-4 * k, 0.01 * k)))
+        if k not in skip:
+            items.append((ns + delay, _fp(topics.CHAMBER_1_PRESSURE, ns, 5e5 + k)))
+        items.append((ns + delay + 1, _fp(topics.CHAMBER_2_PRESSURE, ns, 6e5 - k)))
+    return items
+
+
+def test_zero_order_hold_and_stamp_matching(tmp_path):
+    items = _sensor_items(20)
+    # commands at 200 Hz, the first after sample 3 was received; setpoint once
+    items += [(10 * MS + 3 * MS + 200_000 + j * 5 * MS, _f64(topics.VALVE_COMMAND, 1.0 + j)) for j in range(4)]
+    items.append((10 * MS + 7 * MS + 100_000, _f64(topics.SETPOINT, 0.06)))  # at the receive time of sample 7
+    rec = read_rosbag(_bag(tmp_path / "bag", items))
+    assert rec.n == 20
+    np.testing.assert_allclose(rec.t, 0.010 + np.arange(20) * 1e-3, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(rec.p1, 5e5 + np.arange(20))
+    np.testing.assert_array_equal(rec.p2, 6e5 - np.arange(20))
+    np.testing.assert_allclose(rec.x_p, 0.05 + 1e-4 * np.arange(20))  # names in [spool, piston] order
+    np.testing.assert_allclose(rec.x_v, 0.01 * np.arange(20))
+    # command j received between samples 3+5j and 4+5j: held from sample 4+5j; 0 V before the first
+    expected_u = np.array([0.0] * 4 + [1.0] * 5 + [2.0] * 5 + [3.0] * 5 + [4.0])
+    np.testing.assert_array_equal(rec.u, expected_u)
+    # setpoint received exactly with sample 7 ("at or before"); earlier samples take its value
+    np.testing.assert_array_equal(rec.x_ref, np.full(20, 0.06))
+    assert rec.p_s is None
+
+
+def test_missing_required_topic(tmp_path):
+    items = _sensor_items(10)  # no valve command
+    with pytest.raises(RecordingError, match=r"bag .* lacks required topic /hydraulic/valve_command \(has: "):
+        read_rosbag(_bag(tmp_path / "bag", items))
+    items = [it for it in _sensor_items(10) if it[1][0] != topics.CHAMBER_2_PRESSURE]
+    with pytest.raises(RecordingError, match=r"lacks required topics /hydraulic/chamber_2/pressure, "
+                                             r"/hydraulic/valve_command"):
+        read_rosbag(_bag(tmp_path / "bag2", items))
+
+
+def test_pressure_missing_mid_recording(tmp_path):
+    items = _sensor_items(20, skip=(0, 12, 13)) + [(0, _f64(topics.VALVE_COMMAND, 0.5))]
+    with pytest.raises(RecordingError, match=r"no /hydraulic/chamber_1/pressure message with the stamp of "
+                                             r"sample 13 \(t = 0\.022000000 s; 2 such samples\)"):
+        read_rosbag(_bag(tmp_path / "bag", items))
+    # a sample at the start without pressure (recorder started mid-sample) is dropped
+    items = _sensor_items(20, skip=(0,)) + [(0, _f64(topics.VALVE_COMMAND, 0.5))]
+    rec = read_rosbag(_bag(tmp_path / "bag2", items))
+    assert rec.n == 19 and rec.t[0] == pytest.approx(0.011) and np.all(rec.u == 0.5)
+
+
+def test_bad_joint_names(tmp_path):
+    items = [(MS, _js(MS, 0.05, 0.0, names=("a", "b")))] + _sensor_items(3)[1:] + [(0, _f64(topics.VALVE_COMMAND, 0.0))]
+    with pytest.raises(RecordingError, match=r"joint_states message 1 .* names \['a', 'b'\], expected 'piston'"):
+        read_rosbag(_bag(tmp_path / "bag", items))
+
+
+def test_not_a_bag(tmp_path):
+    (tmp_path / "d").mkdir()
+    with pytest.raises(RecordingError, match="not a rosbag2 folder"):
+        read_recording(tmp_path / "d")
+    with pytest.raises(RecordingError, match="bag folder not found"):
+        read_rosbag(tmp_path / "none")
+
+
+def test_bag_validation_applies(tmp_path):
+    # a gap in the joint states is reported like a CSV gap, naming the sample
+    items = [it for it in _sensor_items(20) if not (it[1][0] != topics.VALVE_COMMAND and
+                                                    12 * MS < it[0] - 10 * MS < 14 * MS)]
+    items += [(0, _f64(topics.VALVE_COMMAND, 0.0))]
+    with pytest.raises(RecordingError, match=r"uneven sampling in .*bag at sample 13 \(t = 0\.024 s\): step 0\.003 s"):
+        read_rosbag(_bag(tmp_path / "bag", items))
