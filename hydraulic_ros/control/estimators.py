@@ -3,17 +3,17 @@
 The friction estimator is the thesis' LuGre model (eq. 5.5-5.7, figure 5.6)
 driven by an estimate of the piston velocity. Two velocity estimators:
 
-- ``observer`` (default): a force (disturbance) observer on the piston
-  equation eq. 3.30, states ``(x_p, v_p, F_f)``: the prediction uses the
-  driving force of the measured pressures, ``a = (p1 A1 - p2 A2 - m g - F_f)/m``,
-  and the LVDT position corrects all three (triple error pole at
-  ``exp(-w dt)``). Its friction force is what the controller uses for the
-  acceleration in e''. Why not the LuGre force alone: with m = 0.5 kg a force
-  error of 1 N is 2 m/s^2 of acceleration, i.e. 62 mm of position error on
-  the sliding surface (lambda2 = 32); the observer is bias-free at rest (its
-  acceleration is the derivative of its velocity), the LuGre model is not.
-  The LuGre model (eq. 5.5-5.7) still runs on the observer's velocity: it gives
-  the bristle state z, the model friction, and z' for F_f' in f_hat.
+- ``observer`` (default): a kinematic observer on the LVDT position, states
+  ``(x_p, v_p, a_p)`` (constant-acceleration model, triple error pole at
+  ``exp(-w dt)``). Its friction force is what the piston equation eq. 3.30
+  leaves of the measured driving force, ``F_f = p1 A1 - p2 A2 - m g - m a``.
+  Why not the LuGre force alone for the acceleration in e'': with m = 0.5 kg
+  a force error of 1 N is 2 m/s^2, i.e. 62 mm of position error on the
+  sliding surface (lambda2 = 32); friction parameters vary along the stroke and
+  with temperature (thesis chapter V), so the controller's LuGre force is off
+  by tens of newtons. The kinematic estimate is bias-free at rest. The LuGre
+  model (eq. 5.5-5.7) still runs on the observer's velocity: it gives the
+  bristle state z, the model friction, and z' for F_f' in f_hat.
 - ``filtered_derivative``: the thesis' differentiated LVDT signal through
   ``1/(tau s + 1)`` (tau = 0.4 s in chapters V and VII), kept for comparison.
 
@@ -33,8 +33,8 @@ from ..model.parameters import (
     IDX_A0, IDX_A1F, IDX_A2F, IDX_AREA1, IDX_AREA2, IDX_G, IDX_M, IDX_S0, IDX_S1, IDX_VS,
 )
 
-FE_X, FE_V, FE_Z, FE_F, FE_ZDOT, FE_XPREV, FE_INIT, FE_F_LUGRE = range(8)
-N_FE = 8
+FE_X, FE_V, FE_Z, FE_F, FE_ZDOT, FE_XPREV, FE_INIT, FE_F_LUGRE, FE_A = range(9)
+N_FE = 9
 
 # estimator configuration slots
 EC_METHOD, EC_BANDWIDTH, EC_FILTER_TAU, EC_L1, EC_L2, EC_L3 = range(6)
@@ -43,10 +43,10 @@ METHOD_OBSERVER, METHOD_FILTERED_DERIVATIVE = 0.0, 1.0
 VELOCITY_METHODS = {"observer": METHOD_OBSERVER, "filtered_derivative": METHOD_FILTERED_DERIVATIVE}
 
 
-def observer_gains(mass: float, dt: float, bandwidth: float) -> np.ndarray:
-    """Gains (l_x, l_v, l_F) of the (x, v, F) observer, current-estimator form,
+def observer_gains(dt: float, bandwidth: float) -> np.ndarray:
+    """Gains (l_x, l_v, l_a) of the (x, v, a) observer, current-estimator form,
     placing the three poles of (I - L C) A at exp(-bandwidth dt) (Ackermann)."""
-    A = np.array([[1.0, dt, -dt * dt / (2.0 * mass)], [0.0, 1.0, -dt / mass], [0.0, 0.0, 1.0]])
+    A = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     C = np.array([[1.0, 0.0, 0.0]])
     Ct = C @ A  # (I - L C) A = A - L (C A)
     O = np.vstack([Ct, Ct @ A, Ct @ A @ A])
@@ -71,7 +71,7 @@ def estimator_config(method: str = "observer", observer_bandwidth: float = 100.0
     c[EC_METHOD] = VELOCITY_METHODS[method]
     c[EC_BANDWIDTH] = observer_bandwidth
     c[EC_FILTER_TAU] = velocity_filter_time_constant
-    c[EC_L1:EC_L3 + 1] = observer_gains(mass, dt, observer_bandwidth)
+    c[EC_L1:EC_L3 + 1] = observer_gains(dt, observer_bandwidth)
     return c
 
 
@@ -83,8 +83,8 @@ def new_estimator_state() -> np.ndarray:
 def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     """One sample of the friction estimator (in place on ``est``).
 
-    Observer: predict (x, v, F) with eq. 3.30 and the measured pressures,
-    correct with the LVDT innovation. Then the LuGre bristle state z over dt
+    Observer: predict (x, v, a) kinematically, correct with the LVDT
+    innovation; friction from eq. 3.30 and the measured pressures. Then the LuGre bristle state z over dt
     (exact exponential update of eq. 5.5) and the LuGre force (eq. 5.7) on the
     estimated velocity. ``est[FE_F]`` is the friction the controller uses."""
     drive = p1 * P[IDX_AREA1] - p2 * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
@@ -94,19 +94,21 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
         est[FE_V] = 0.0
         est[FE_Z] = 0.0
         est[FE_F] = drive  # at rest the friction balances the driving force
+        est[FE_A] = 0.0
         est[FE_ZDOT] = 0.0
         est[FE_F_LUGRE] = 0.0
         est[FE_INIT] = 1.0
         return
     m = P[IDX_M]
     if cfg[EC_METHOD] == 0.0:
-        a = (drive - est[FE_F]) / m
+        a = est[FE_A]
         x_pred = est[FE_X] + dt * est[FE_V] + 0.5 * dt * dt * a
         v_pred = est[FE_V] + dt * a
         r = x_meas - x_pred
         est[FE_X] = x_pred + cfg[EC_L1] * r
         est[FE_V] = v_pred + cfg[EC_L2] * r
-        est[FE_F] = est[FE_F] + cfg[EC_L3] * r
+        est[FE_A] = a + cfg[EC_L3] * r
+        est[FE_F] = drive - m * est[FE_A]
     else:
         v_raw = (x_meas - est[FE_XPREV]) / dt
         k = dt / (cfg[EC_FILTER_TAU] + dt)

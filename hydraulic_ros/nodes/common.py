@@ -19,6 +19,7 @@ process with one line on stderr and exit code 2; SIGINT/SIGTERM end it with 0.
 from __future__ import annotations
 
 import math
+import os
 import sys
 from typing import Callable, Mapping
 
@@ -127,7 +128,9 @@ def declare_parameter(node, name: str, default, description: str, *, low=None, h
         override = getattr(node, "_parameter_overrides", {}).get(name)
         got = f" got {override.value!r}" if override is not None else ""
         kind = "an integer" if is_int else type(default).__name__ if not isinstance(default, float) else "a floating-point number (e.g. 1.0, not 1)"
-        allowed = f"allowed range {rng}" if rng else f"expected {kind}"
+        from rclpy.exceptions import InvalidParameterTypeException
+
+        allowed = f"allowed range {rng}" if rng and not isinstance(exc, InvalidParameterTypeException) else f"expected {kind}"
         raise NodeStartupError(f"parameter {name}: {allowed},{got} ({type(exc).__name__})") from None
     if isinstance(default, float) and not math.isfinite(value):
         raise NodeStartupError(f"parameter {name}: must be finite, got {value!r}")
@@ -163,6 +166,11 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
     from rclpy.experimental import EventsExecutor
 
     prog = getattr(node_factory, "PROGRAM", None) or getattr(node_factory, "__name__", "node")
+    argv = list(sys.argv if args is None else args)
+    for i, a in enumerate(argv[:-1]):  # rcl would log its own error line before ours
+        if a == "--params-file" and not os.path.isfile(argv[i + 1]):
+            print(f"{prog}: error: --params-file {argv[i + 1]} does not exist", file=sys.stderr)
+            return 2
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - RCLError for malformed --ros-args

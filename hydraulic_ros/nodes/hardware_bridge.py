@@ -131,7 +131,7 @@ class HardwareBridge(Node):
             self.driver.write_command(volts, neutral=reason is not None, estop=self.safety.estopped)
             self._last_sent, self._t_sent = key, now
         for ev in self.safety.pop_events():
-            self.get_logger().warn(ev)
+            self.get_logger().warning(ev)
 
     def _on_command(self, msg: Float64) -> None:
         now = time.monotonic()
@@ -156,8 +156,10 @@ class HardwareBridge(Node):
             ok, text = self.safety.reset(now)
             volts, reason = self.safety.update(now)
             self._send(volts, reason, now, force=True)
-        if was:
-            (self.get_logger().info if ok else self.get_logger().warn)(text)
+        if was and ok:
+            self.get_logger().info(text)
+        elif was:  # rclpy refuses two severities from one call site
+            self.get_logger().warning(text)
 
     # --- sensor path ------------------------------------------------------------------
     def _reader(self) -> None:
@@ -188,7 +190,7 @@ class HardwareBridge(Node):
                 t_stats = now
                 st = self.driver.stats
                 if st.rx_errors > self._rx_errors_logged:
-                    self.get_logger().warn(f"{st.rx_errors - self._rx_errors_logged} bad datagrams refused "
+                    self.get_logger().warning(f"{st.rx_errors - self._rx_errors_logged} bad datagrams refused "
                                            f"(last: {st.last_error})")
                     self._rx_errors_logged = st.rx_errors
 
@@ -204,7 +206,7 @@ class HardwareBridge(Node):
     def _check_sample(self, s) -> None:
         if s.faults != self._faults:
             if s.faults:
-                self.get_logger().warn(f"sensor fault (loop current outside 3.6..21 mA): {', '.join(s.faults)}")
+                self.get_logger().warning(f"sensor fault (loop current outside 3.6..21 mA): {', '.join(s.faults)}")
             else:
                 self.get_logger().info("sensor faults cleared")
             self._faults = s.faults
@@ -212,7 +214,7 @@ class HardwareBridge(Node):
         if wd != self._device_wd:
             self._device_wd = wd
             if wd:
-                self.get_logger().warn("device reports its own command watchdog tripped")
+                self.get_logger().warning("device reports its own command watchdog tripped")
 
     # --- shutdown ---------------------------------------------------------------------
     def destroy_node(self):

@@ -9,7 +9,8 @@ steps. We use the L-stable, second-order Rosenbrock method ROS2 (Verwer et al.
 accurate at two substeps per 1 ms control step (see test_sim_accuracy). Where
 the velocity reverses, the friction's slope jumps (|v| in eq. 5.5) and a
 linearly implicit step can overshoot; an embedded error estimate catches
-those substeps and retries them smaller (counted, see ``advance``).
+those substeps and redoes them with a Newton-iterated L-stable SDIRK2, whose
+semi-smooth Newton iteration crosses the kink correctly.
 """
 from __future__ import annotations
 
@@ -109,15 +110,68 @@ def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
     return np.sqrt(err / n)
 
 
+SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
+
+
+@njit(cache=True)
+def newton_stage(t, ybase, gh, u, P, Y, f, J, piv, atol):
+    """Solve Y = ybase + gh f(t, Y) by Newton's method with the Jacobian
+    re-evaluated every iteration (semi-smooth Newton: the friction's |v| kink
+    is crossed correctly). Y holds the initial guess. Returns True on convergence."""
+    n = N_STATE
+    for it in range(12):
+        plant_rhs(t, Y, u, P, f)
+        plant_jacobian(t, Y, u, P, J)
+        for i in range(n):
+            f[i] = Y[i] - ybase[i] - gh * f[i]
+            for j in range(n):
+                J[i, j] = -gh * J[i, j]
+            J[i, i] += 1.0
+        lu_factor_inplace(J, piv)
+        lu_solve_inplace(J, piv, f)
+        dn = 0.0
+        for i in range(n):
+            Y[i] -= f[i]
+            d = f[i] / atol[i]
+            dn += d * d
+        if np.sqrt(dn / n) < 1e-3:
+            return True
+    return False
+
+
+@njit(cache=True)
+def sdirk2_step(t, y, u, h, P, work, J, piv, atol):
+    """One step of the L-stable, stiffly accurate 2-stage SDIRK of order 2
+    (Alexander 1977) with Newton stages; result in work[2]. Returns success."""
+    n = N_STATE
+    g = SDIRK_GAMMA
+    y1 = work[0]
+    ybase = work[1]
+    y2 = work[2]
+    f = work[3]
+    for i in range(n):
+        y1[i] = y[i]
+        ybase[i] = y[i]
+    if not newton_stage(t + g * h, ybase, g * h, u, P, y1, f, J, piv, atol):
+        return False
+    plant_rhs(t + g * h, y1, u, P, f)
+    for i in range(n):
+        ybase[i] = y[i] + (1.0 - g) * h * f[i]
+        y2[i] = y1[i]
+    return newton_stage(t + h, ybase, g * h, u, P, y2, work[4], J, piv, atol)
+
+
 @njit(cache=True)
 def advance(t, y, u, dt, n_sub, P, work, J, piv):
     """Advance y from t over dt with u held (in place).
 
-    Nominal substep dt/n_sub; a substep whose embedded error estimate exceeds
-    the tolerance (it happens where the velocity reverses and the friction
-    switches branch) is retried at a quarter of its size, down to
-    dt/n_sub/64; the step grows back once the error is small. Returns the
-    number of substeps taken."""
+    Substeps of dt/n_sub by ROS2. A substep whose embedded error estimate
+    exceeds the tolerance (where the velocity reverses, the friction's slope
+    jumps by up to 2 sigma1 and a linearly implicit step overshoots) is redone
+    by the Newton-iterated SDIRK2 at the same size; only if that fails to
+    converge, backward Euler (Newton) is tried, then the substep is halved
+(down to dt/n_sub/64). Returns the number
+    of substeps taken."""
     h_nom = dt / n_sub
     h_min = h_nom * MIN_SUBSTEP_FRACTION
     h = h_nom
@@ -127,14 +181,26 @@ def advance(t, y, u, dt, n_sub, P, work, J, piv):
         if tt + h > dt:
             h = dt - tt
         err = ros2_step(t + tt, y, u, h, P, work, J, piv, ATOL, RTOL)
-        if err > 1.0 and h > h_min * 1.0001:
-            h = max(h * 0.25, h_min)
-            continue
+        if err > 1.0 or not np.isfinite(err):
+            ok = sdirk2_step(t + tt, y, u, h, P, work, J, piv, ATOL)
+            if not ok:
+                # backward Euler (Newton): no intermediate stage that can sit
+                # near the singular gamma h lambda = 1 of an unstable stiff mode
+                # (LuGre past its passivity bound, sigma1 >> alpha2 alpha0/alpha1)
+                for i in range(N_STATE):
+                    work[2, i] = y[i]
+                ok = newton_stage(t + tt + h, y, h, u, P, work[2], work[3], J, piv, ATOL)
+            if not ok and h > h_min * 1.0001:
+                h = max(h * 0.5, h_min)
+                continue
+            if not ok:
+                for i in range(N_STATE):
+                    work[2, i] = y[i]  # keep the last good state rather than a diverged one
         for i in range(N_STATE):
             y[i] = work[2, i]
         tt += h
         steps += 1
-        if err < 0.1 and h < h_nom:
+        if h < h_nom:
             h = min(2.0 * h, h_nom)
     return steps
 

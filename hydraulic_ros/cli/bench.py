@@ -1,0 +1,92 @@
+"""hydraulic-bench: speed figures (benchmarks, not tests).
+
+    hydraulic-bench sim [--json]       simulator: real-time factors, speed-up vs solve_ivp (Radau)
+    hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
+    hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+from .common import OneLineParser, print_json, run_cli
+
+
+def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
+    from ..model.parameters import load_parameters
+    from ..sim.closed_loop import simulate_batch, simulate_closed_loop
+    from ..sim.reference import reference_closed_loop
+    from ..sim.thesis_runs import STEP_GAINS_1KHZ, step_reference
+
+    p = load_parameters()
+    g = STEP_GAINS_1KHZ
+    ref = step_reference()
+    print("[bench] compiling (numba cache)...", file=sys.stderr, flush=True)
+    simulate_closed_loop(p, g, ref, 0.1)
+    simulate_batch([p, p], g, ref, 0.1)
+    reps = 5
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        r = simulate_closed_loop(p, g, ref, duration)
+    wall_single = (time.perf_counter() - t0) / reps
+    rng = np.random.default_rng(0)
+    variants = [p.replace(sigma1=float(10 ** rng.uniform(np.log10(1.64e3), np.log10(1e5))),
+                          alpha0=p["alpha0"] * float(rng.uniform(0.75, 1.25)),
+                          beta=p["beta"] * float(rng.uniform(0.8, 1.2))) for _ in range(batch)]
+    t0 = time.perf_counter()
+    simulate_batch(variants, g, ref, duration)
+    wall_batch = time.perf_counter() - t0
+    print("[bench] solve_ivp Radau reference (rtol 1e-9), about a minute...", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    _, Y, _ = reference_closed_loop(p, g, ref, duration)
+    wall_ref = time.perf_counter() - t0
+    return {
+        "duration_s": duration,
+        "control_step_s": 1e-3,
+        "wall_single_s": wall_single,
+        "rtf_single": duration / wall_single,
+        "batch_size": batch,
+        "wall_batch_s": wall_batch,
+        "rtf_batch": batch * duration / wall_batch,
+        "wall_solve_ivp_s": wall_ref,
+        "speedup_vs_solve_ivp": wall_ref / wall_single,
+        "position_rms_error_m": float(np.sqrt(np.mean((r["x_p_true"] - Y[:, 2]) ** 2))),
+        "pressure_rms_error_pa": float(max(np.sqrt(np.mean((r["p1_true"] - Y[:, 4]) ** 2)),
+                                           np.sqrt(np.mean((r["p2_true"] - Y[:, 5]) ** 2)))),
+        "cores": os.cpu_count(),
+    }
+
+
+def main_impl(argv=None) -> int:
+    ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
+    ap.add_argument("what", choices=["sim", "loop", "diagnose"])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20)")
+    args = ap.parse_args(argv)
+    if args.what == "sim":
+        res = bench_sim(args.duration or 10.0)
+    elif args.what == "loop":
+        from .bench_loop import run_loop_benchmark
+
+        res = run_loop_benchmark(duration_s=args.duration or 20.0)
+    else:
+        from .bench_diagnose import run_diagnose_benchmark
+
+        res = run_diagnose_benchmark()
+    if args.json:
+        print_json(res)
+    else:
+        for k, v in res.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_cli(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""``hydraulic-bench loop``: the real-time graph at 1 kHz (plant_sim realtime, friction_estimator,
+smc_controller, each in its own process) for ``duration_s``.
+
+Measured in plant_sim (``latency_log``): for every sample, the wall time from
+publishing it to the first valve command arriving after it (the command
+answering it: the controller computes once per complete sample); the rate of
+samples and of answered samples; periods the sampling thread missed. CPU per
+node from /proc/PID/stat (utime + stime) over the measurement window.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+
+import numpy as np
+
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS  # utime, stime (fields 14, 15)
+
+
+def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigger: str = "sample",
+                       warmup_s: float = 2.0) -> dict:
+    from .graph_demo import Proc, stop_all
+
+    log_dir = tempfile.mkdtemp(prefix="hydraulic_bench_loop_")
+    lat_path = os.path.join(log_dir, "latency.npz")
+    procs = []
+    try:
+        plant = Proc("hydraulic_ros.nodes.plant_sim", params={"sample_rate": float(rate_hz), "latency_log": lat_path},
+                     log_dir=log_dir)
+        procs.append(plant)
+        procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"sample_rate": float(rate_hz)}, log_dir=log_dir))
+        procs.append(Proc("hydraulic_ros.nodes.smc_controller", params={"control_rate": float(rate_hz), "trigger": trigger},
+                          log_dir=log_dir))
+        sp = Proc("hydraulic_ros.nodes.setpoint", args=["sine", "--amplitude", "0.02", "--omega", "0.5", "--phase", "0.785",
+                                                         "--offset", "0.06", "--duration", str(duration_s + warmup_s + 30)],
+                  log_dir=log_dir, name="setpoint")
+        procs.append(sp)
+        # the graph is up when the controller answers (plant log shows no watchdog after start) - just wait
+        time.sleep(warmup_s + 3.0)
+        names = ("plant_sim", "friction_estimator", "smc_controller")
+        cpu0 = {n: _cpu_seconds(p.pid) for n, p in zip(names, procs)}
+        t0 = time.monotonic()
+        ns0 = time.monotonic_ns()
+        time.sleep(duration_s)
+        wall = time.monotonic() - t0
+        cpu1 = {n: _cpu_seconds(p.pid) for n, p in zip(names, procs)}
+        ns1 = time.monotonic_ns()
+        plant.stop()  # writes the latency log
+    finally:
+        stop_all(procs)
+    st = np.load(lat_path)
+    pub, lat = st["pub_ns"], st["latency_ns"]
+    m = (pub >= ns0) & (pub < ns1)
+    period = 1.0 / rate_hz
+    lw, ans = lat[m], lat[m] >= 0
+    answered = lw[ans] * 1e-9
+    n_samples = int(m.sum())
+    # missed periods inside the window: expected samples minus published ones
+    expected = (ns1 - ns0) * 1e-9 * rate_hz
+    missed = int(max(0, round(expected - n_samples))) + int((~ans).sum())
+    return {
+        "requested_rate_hz": rate_hz,
+        "sample_rate_hz": n_samples / ((ns1 - ns0) * 1e-9),
+        "command_rate_hz": int(ans.sum()) / ((ns1 - ns0) * 1e-9),
+        "rate_ratio": int(ans.sum()) / expected,
+        "latency_p50_period_fraction": float(np.percentile(answered, 50) / period) if answered.size else float("nan"),
+        "latency_p99_period_fraction": float(np.percentile(answered, 99) / period) if answered.size else float("nan"),
+        "latency_max_period_fraction": float(answered.max() / period) if answered.size else float("nan"),
+        "missed_cycles": missed,
+        "unanswered_samples": int((~ans).sum()),
+        "plant_missed_periods_total": int(st["missed_cycles"]),
+        "cpu_percent": {n: 100.0 * (cpu1[n] - cpu0[n]) / wall for n in cpu0},
+        "duration_s": wall,
+        "trigger": trigger,
+    }
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    print(json.dumps(run_loop_benchmark(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0), indent=2))

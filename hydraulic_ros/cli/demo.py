@@ -1,0 +1,116 @@
+"""hydraulic-demo: the thesis' step and sine in closed loop on the simulated plant.
+
+    hydraulic-demo [--json] [--plots DIR] [--params FILE] [--graph] [--no-robustness]
+
+Prints the step, sine, chattering and robustness metrics (JSON with --json)
+and draws thesis-style figures (7.5-7.12) into DIR. ``--graph`` also runs the
+same step and sine through the ROS 2 node graph (separate processes, DDS).
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+from ..model.parameters import load_parameters
+from ..sim import thesis_runs as tr
+from .common import CliError, OneLineParser, print_json, run_cli
+
+
+def _progress(msg: str) -> None:
+    print(f"[demo] {msg}", file=sys.stderr, flush=True)
+
+
+def _gains_dict(g) -> dict:
+    return {"lambda1": g.lambda1, "lambda2": g.lambda2, "eta": g.eta, "eps": g.eps, "switching_law": g.switching_law}
+
+
+def build_report(params, with_robustness: bool = True) -> tuple[dict, dict]:
+    runs = {}
+    _progress("thesis gains at 1 kHz (eta 1e4, eps 0.1): step")
+    r_thesis, m_thesis = tr.run_step(params, tr.THESIS_STEP_GAINS)
+    chat_thesis = tr.chattering(params, tr.THESIS_STEP_GAINS)
+    _progress("1 kHz gains: step, sine, chattering")
+    r_step, m_step = tr.run_step(params, tr.STEP_GAINS_1KHZ)
+    r_sine, m_sine = tr.run_sine(params, tr.SINE_GAINS_1KHZ)
+    _, m_sine_thesis = tr.run_sine(params, tr.THESIS_SINE_GAINS)
+    chat = tr.chattering(params, tr.STEP_GAINS_1KHZ)
+    _, m_p = tr.run_step(params, tr.ProportionalGains())
+    report = {
+        "control_rate_hz": 1000.0,
+        "gains": {"step": _gains_dict(tr.STEP_GAINS_1KHZ), "sine": _gains_dict(tr.SINE_GAINS_1KHZ)},
+        "step": {k: m_step[k] for k in ("settling_time_s", "overshoot_pct", "steady_state_error_m", "rms_error_m")},
+        "sine": {k: m_sine[k] for k in ("rms_error_m", "max_error_m")},
+        "chattering": chat,
+        "thesis_gains": {
+            "gains": {"step": _gains_dict(tr.THESIS_STEP_GAINS), "sine": _gains_dict(tr.THESIS_SINE_GAINS)},
+            "step": {k: m_thesis[k] for k in ("settling_time_s", "overshoot_pct", "steady_state_error_m", "rms_error_m")},
+            "sine": {k: m_sine_thesis[k] for k in ("rms_error_m", "max_error_m")},
+            "chattering": chat_thesis,
+            "note": ("K/eps = 1e5 1/s needs a sample time below 20 us; at 1 ms the boundary layer only cuts "
+                     f"chattering {chat_thesis['ratio']:.1f}x, so eps is raised tenfold (K/eps = 1e4 1/s)"),
+        },
+        "proportional_baseline": {k: m_p[k] for k in ("settling_time_s", "overshoot_pct", "steady_state_error_m", "rms_error_m")},
+    }
+    if with_robustness:
+        _progress("robustness: sigma1 x stiction, controller model at defaults (16 runs)")
+        report["robustness"] = [c.to_dict() for c in tr.robustness(params, tr.STEP_GAINS_1KHZ, progress=_progress)]
+    runs.update(step=r_step, sine=r_sine, thesis_step=r_thesis)
+    return report, runs
+
+
+def print_table(report: dict) -> None:
+    s, si, c = report["step"], report["sine"], report["chattering"]
+    print("20 mm step (lambda1 8, lambda2 32, eta 1e4, eps 1.0, 1 kHz):")
+    print(f"  settling (2 %) {s['settling_time_s']:.3f} s, overshoot {s['overshoot_pct']:.2f} %, "
+          f"steady-state error {s['steady_state_error_m'] * 1e3:.4f} mm, RMS error {s['rms_error_m'] * 1e3:.2f} mm")
+    print("20 mm 0.5 rad/s pi/4 sine (eta 5e4, eps 5.0):")
+    print(f"  RMS error {si['rms_error_m'] * 1e3:.3f} mm, max error {si['max_error_m'] * 1e3:.3f} mm (after 1 s)")
+    print(f"chattering: TV(u) sgn {c['tv_sgn_per_s']:.1f} V/s, sat {c['tv_sat_per_s']:.1f} V/s, ratio {c['ratio']:.1f}")
+    t = report["thesis_gains"]
+    print(f"thesis gains at 1 kHz: step settling {t['step']['settling_time_s']:.3f} s, "
+          f"chattering ratio only {t['chattering']['ratio']:.1f}x ({t['note']})")
+    if "robustness" in report:
+        print(f"{'sigma1':>10} {'stiction':>8} {'SMC sse mm':>11} {'SMC RMS mm':>11} {'P RMS mm':>9}  ok")
+        for r in report["robustness"]:
+            print(f"{r['sigma1']:>10.3g} {r['stiction_scale']:>8.2f} {r['smc_steady_state_error_m'] * 1e3:>11.4f} "
+                  f"{r['smc_rms_error_m'] * 1e3:>11.3f} {r['p_rms_error_m'] * 1e3:>9.3f}  {'yes' if r['meets'] else 'no: ' + r['why']}")
+
+
+def main_impl(argv=None) -> int:
+    ap = OneLineParser(prog="hydraulic-demo", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    ap.add_argument("--plots", metavar="DIR", help="write thesis-style figures (PNG) into DIR")
+    ap.add_argument("--params", metavar="FILE", help="plant parameter file (ROS params-file layout)")
+    ap.add_argument("--graph", action="store_true", help="also run the step and sine over the ROS 2 node graph")
+    ap.add_argument("--no-robustness", action="store_true", help="skip the 16-run robustness table")
+    args = ap.parse_args(argv)
+    if args.plots and os.path.exists(args.plots) and not os.path.isdir(args.plots):
+        raise CliError(f"--plots {args.plots} exists and is not a directory")
+    params = load_parameters(args.params)
+    report, runs = build_report(params, with_robustness=not args.no_robustness)
+    if args.graph:
+        _progress("node graph: plant_sim (lockstep), friction_estimator, smc_controller over DDS")
+        try:
+            from .graph_demo import run_graph_demo
+        except ImportError as exc:  # pragma: no cover - graph part not installed
+            raise CliError(f"--graph needs the node graph: {exc}") from None
+        report["graph"] = run_graph_demo(out_dir=args.plots)
+    if args.plots:
+        from .plots import draw_demo_plots
+
+        os.makedirs(args.plots, exist_ok=True)
+        files = draw_demo_plots(runs, args.plots)
+        _progress("plots: " + ", ".join(files))
+    if args.json:
+        print_json(report)
+    else:
+        print_table(report)
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_cli(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

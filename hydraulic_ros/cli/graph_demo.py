@@ -1,0 +1,458 @@
+"""The demo over DDS: plant_sim (lockstep), friction_estimator and smc_controller as
+separate processes, driven by the ``setpoint`` command.
+
+:func:`run_graph_demo` runs a 20 mm step (``setpoint step``) for
+``step_duration`` simulated seconds, then the thesis sine (20 mm, 0.5 rad/s,
+pi/4; offset chosen so it starts at the step's target) via ``setpoint sine``
+sampled on /clock, records joint_states and the controller diagnostics, and
+returns the metrics of the in-process demo::
+
+    {"step": {"settling_time_s", "overshoot_pct", "steady_state_error_m", "rms_error_m"},
+     "sine": {"rms_error_m", "max_error_m"}}
+
+Definitions: settling time = last time |x_p - target| exceeds 2 % of the
+step size (from the step at t = 0); overshoot in % of the step size; steady
+state error = mean |e| over the last second of the step; sine errors against
+the analytic sine, after its first second.
+
+Determinism: the driver holds plant_sim (``run_until``) while it publishes a
+setpoint, so the step is in place at sample 0; the sine's samples reach the
+controller within one sample of their simulated time. :func:`replay` re-runs
+exactly the recorded per-sample setpoints through the same core objects in
+process (PlantSimulator + FrictionEstimatorCore + ControllerCore, estimator
+before the law on each sample), which the graph must reproduce.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+STEP = 0.02
+SINE = dict(amplitude=0.02, omega=0.5, phase=math.pi / 4)
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+# --- processes -------------------------------------------------------------------------------
+def node_env(extra: dict | None = None) -> dict:
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
+    env["PYTHONUNBUFFERED"] = "1"
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    env.update({k: str(v) for k, v in (extra or {}).items()})
+    return env
+
+
+def _ros_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+class Proc:
+    """A node or tool in its own process (own session, output to a log file)."""
+
+    def __init__(self, module: str, args=(), params: dict | None = None, params_file: str | None = None,
+                 log_dir: str | None = None, name: str | None = None):
+        self.name = name or module.rsplit(".", 1)[-1]
+        cmd = [sys.executable, "-m", module, *args]
+        ros = []
+        if params_file:
+            ros += ["--params-file", params_file]
+        for k, v in (params or {}).items():
+            ros += ["-p", f"{k}:={_ros_value(v)}"]
+        if ros:
+            cmd += ["--ros-args", *ros]
+        self.cmd = cmd
+        log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
+        self.log_path = os.path.join(log_dir, f"{self.name}_{time.monotonic_ns()}.log")
+        self._log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(cmd, env=node_env(), stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True, cwd=ROOT)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def output(self) -> str:
+        self._log.flush()
+        with open(self.log_path, "rb") as fh:
+            return fh.read().decode("utf-8", "replace")
+
+    def wait(self, timeout: float) -> int | None:
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, sig=signal.SIGINT, timeout: float = 5.0) -> int | None:
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(sig)
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5.0)
+            except ProcessLookupError:
+                pass
+        if not self._log.closed:
+            self._log.close()
+        return self.proc.returncode
+
+
+def stop_all(procs) -> dict:
+    codes = {}
+    for p in procs:
+        try:
+            codes[p.name] = p.stop()
+        except Exception:  # noqa: BLE001 - reach every child
+            try:
+                p.proc.kill()
+            except Exception:  # noqa: BLE001
+                pass
+    return codes
+
+
+# --- metrics ----------------------------------------------------------------------------------
+def step_metrics(t, x, start: float, target: float, t_step: float = 0.0) -> dict:
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    size = target - start
+    e = target - x
+    band = 0.02 * abs(size)
+    outside = np.nonzero(np.abs(e) > band)[0]
+    settling = float(t[outside[-1]] - t_step + (t[1] - t[0])) if outside.size else 0.0
+    if outside.size and outside[-1] == len(t) - 1:
+        settling = math.inf
+    over = float(max(0.0, np.max((x - target) * np.sign(size))) / abs(size) * 100.0)
+    last = t >= t[-1] - 1.0
+    return {"settling_time_s": settling, "overshoot_pct": over, "steady_state_error_m": float(np.mean(np.abs(e[last]))),
+            "rms_error_m": float(np.sqrt(np.mean(e ** 2)))}
+
+
+def sine_metrics(t, x, ref) -> dict:
+    t, x, ref = np.asarray(t, float), np.asarray(x, float), np.asarray(ref, float)
+    m = t >= t[0] + 1.0
+    e = ref[m] - x[m]
+    return {"rms_error_m": float(np.sqrt(np.mean(e ** 2))), "max_error_m": float(np.max(np.abs(e)))}
+
+
+def sine_reference(t, t0: float, offset: float):
+    return offset + SINE["amplitude"] * np.sin(SINE["omega"] * (np.asarray(t) - t0) + SINE["phase"])
+
+
+def in_process_metrics(params=None, gains=None, step_duration: float = 4.0, sine_duration: float = 12.0,
+                       start: float = 0.05, n_sub: int = 2) -> dict:
+    """The same metrics from :func:`simulate_closed_loop` (analytic references)."""
+    from ..control.references import Sine, Step
+    from ..model.parameters import load_parameters
+    from ..sim.closed_loop import simulate_closed_loop
+
+    params = params or load_parameters()
+    gains = gains or default_gains()
+    r = simulate_closed_loop(params, gains, Step(start, STEP), step_duration, n_sub=n_sub)
+    step = step_metrics(r.t, r["x_p_true"], start, start + STEP)
+    offset = start + STEP - SINE["amplitude"] * math.sin(SINE["phase"])
+    s = simulate_closed_loop(params, gains, Sine(offset=offset, **SINE), sine_duration, n_sub=n_sub)
+    return {"step": step, "sine": sine_metrics(s.t, s["x_p_true"], s["x_ref"]), "_step_result": r, "_sine_result": s}
+
+
+def default_gains():
+    from ..control.sliding_mode import SlidingModeGains
+    from ..nodes.parameters import controller_defaults
+
+    d = controller_defaults()
+    return SlidingModeGains(lambda1=d["lambda1"], lambda2=d["lambda2"], eta=d["eta"], eps=d["eps"],
+                            switching_law=d["switching_law"], uncertainty_bound=d["uncertainty_bound"])
+
+
+def replay(setpoints, start: float = 0.05, params=None, gains_schedule=None, dt: float = 1e-3, n_sub: int = 2,
+           estimator=None):
+    """In-process twin of the lockstep graph: per sample k, measure -> estimator -> law with
+    ``setpoints[k]`` held (derivatives 0) -> plant advances dt. ``gains_schedule``: {k: gains} from
+    sample k on. Returns (x_p per sample, u per sample)."""
+    from ..control.runtime import ControllerCore, FrictionEstimatorCore
+    from ..model.parameters import load_parameters
+    from ..model.plant import P1, P2, XP
+    from ..sim.integrator import PlantSimulator
+
+    params = params or load_parameters()
+    sched = dict(gains_schedule or {0: default_gains()})
+    sim = PlantSimulator(params, position=start, n_sub=n_sub)
+    est = FrictionEstimatorCore(params, dt, **(estimator or {}))
+    ctl = ControllerCore(params, sched[0])
+    n = len(setpoints)
+    xs, us = np.zeros(n), np.zeros(n)
+    for k in range(n):
+        if k in sched:
+            ctl.set_gains(sched[k])
+        y = sim.state
+        xs[k] = y[XP]
+        e = est.update(y[XP], y[P1], y[P2])
+        out = ctl.compute(y[XP], y[P1], y[P2], e, (setpoints[k], 0.0, 0.0, 0.0))
+        us[k] = out.u
+        sim.step(out.u, dt)
+    return xs, us
+
+
+# --- the lockstep graph -----------------------------------------------------------------------
+class LockstepGraph:
+    """plant_sim (lockstep, held at t = 0) + friction_estimator + smc_controller, and a recorder.
+
+    ``run_to(t)`` lets the simulation run to simulated time t and waits for it;
+    ``setpoint(...)`` runs the setpoint command; ``set_param(node, name, value)``.
+    Recorded per sample: ``x_p[stamp]``, ``diag[stamp]`` (DIAGNOSTICS_FIELDS).
+    """
+
+    def __init__(self, log_dir: str | None = None, controller_params: dict | None = None, plant_params: dict | None = None,
+                 params_file: str | None = None, timeout: float = 60.0):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64, Float64MultiArray
+
+        from .. import topics
+        from ..nodes.common import SETPOINT_QOS
+
+        self.log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
+        self.timeout = timeout
+        self.procs: list[Proc] = []
+        self.x_p: dict = {}
+        self.diag: dict = {}
+        self.setpoints_seen: list = []
+        self.clock = 0.0
+        self.last_key = None
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        try:
+            self.node = rclpy.create_node("graph_demo_recorder", context=self.context)
+            self.ex = SingleThreadedExecutor(context=self.context)
+            self.ex.add_node(self.node)
+            deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_js, deep)
+            self.node.create_subscription(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, self._on_diag, deep)
+            self.node.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.node.create_subscription(Float64, topics.SETPOINT, lambda m: self.setpoints_seen.append(m.data), SETPOINT_QOS)
+            pp = {"clock_mode": "lockstep", "run_until": 0.0, **(plant_params or {})}
+            self.procs.append(Proc("hydraulic_ros.nodes.plant_sim", params=pp, params_file=params_file, log_dir=self.log_dir))
+            self.procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"use_sim_time": True},
+                                   params_file=params_file, log_dir=self.log_dir))
+            self.procs.append(Proc("hydraulic_ros.nodes.smc_controller", params={"use_sim_time": True, **(controller_params or {})},
+                                   params_file=params_file, log_dir=self.log_dir))
+            n = self.node
+            ok = self.spin_until(lambda: n.count_subscribers(topics.JOINT_STATES) >= 3
+                                 and n.count_subscribers(topics.FRICTION_ESTIMATE) >= 1
+                                 and n.count_subscribers(topics.VALVE_COMMAND) >= 1
+                                 and n.count_publishers(topics.VALVE_COMMAND) >= 1
+                                 and n.count_subscribers(topics.SETPOINT) >= 2
+                                 and n.count_publishers(topics.FRICTION_ESTIMATE) >= 1, timeout)
+            if not ok:
+                raise RuntimeError("graph did not come up: " + self._died())
+            self.spin_for(0.5)  # let the nodes see each other too
+        except BaseException:
+            self.close()
+            raise
+
+    def _died(self) -> str:
+        return "; ".join(f"{p.name}: {p.output().strip().splitlines()[-1:] }" for p in self.procs)
+
+    # recorder
+    def _on_js(self, m) -> None:
+        self.x_p[(m.header.stamp.sec, m.header.stamp.nanosec)] = m.position[0]
+
+    def _on_diag(self, m) -> None:
+        if m.layout.dim and m.layout.dim[0].label.startswith("stamp="):
+            sec, ns = m.layout.dim[0].label[6:].split(".")
+            k = (int(sec), int(ns))
+            self.diag[k] = list(m.data)
+            if self.last_key is None or k > self.last_key:
+                self.last_key = k
+
+    def _on_clock(self, m) -> None:
+        self.clock = max(self.clock, m.clock.sec + m.clock.nanosec * 1e-9)
+
+    # spinning
+    def spin_for(self, s: float) -> None:
+        end = time.monotonic() + s
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+
+    def spin_until(self, pred, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            self.ex.spin_once(timeout_sec=0.005)
+        return bool(pred())
+
+    # control of the run
+    def set_param(self, node: str, name: str, value):
+        from .param import set_parameters
+
+        return set_parameters(self.node, node, {name: value}, timeout=10.0, executor=self.ex)[0]
+
+    def get_param(self, node: str, name: str):
+        from .param import get_parameters
+
+        return get_parameters(self.node, node, [name], timeout=10.0, executor=self.ex)[name]
+
+    def run_to(self, t_end: float, dt: float = 1e-3) -> None:
+        ok, reason = self.set_param("plant_sim", "run_until", float(t_end))
+        if not ok:
+            raise RuntimeError(f"plant_sim refused run_until: {reason}")
+        last = (int(round(t_end / dt)) - 1) * dt
+        wall = max(self.timeout, 10.0 * t_end)
+        if not self.spin_until(lambda: self.last_key is not None and self.last_key >= _key(last), wall):
+            raise RuntimeError(f"lockstep run stalled at t = {self.clock:g} s: " + self._died())
+        self.spin_for(0.05)
+
+    def setpoint(self, args, sim_time: bool = False, wait: bool = True) -> Proc:
+        p = Proc("hydraulic_ros.nodes.setpoint", args=args, params={"use_sim_time": True} if sim_time else None,
+                 log_dir=self.log_dir, name="setpoint")
+        self.procs.append(p)
+        if wait:
+            end = time.monotonic() + 30.0
+            while p.proc.poll() is None and time.monotonic() < end:
+                self.ex.spin_once(timeout_sec=0.01)
+            if p.proc.returncode != 0:
+                raise RuntimeError(f"setpoint {' '.join(args)} failed: {p.output().strip().splitlines()[-1:]}")
+        return p
+
+    def series(self, dt: float = 1e-3):
+        """(t, x_p, setpoint, u) over consecutive samples from 0 (missing diagnostics forward-filled)."""
+        last = self.last_key
+        n = int(round((last[0] + last[1] * 1e-9) / dt)) + 1 if last else 0
+        t = np.arange(n) * dt
+        x, sp, u = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+        for i in range(n):
+            k = _key(t[i])
+            if k in self.x_p:
+                x[i] = self.x_p[k]
+            d = self.diag.get(k)
+            if d is not None:
+                sp[i], u[i] = d[8], d[6]
+        for a in (x, sp, u):
+            _ffill(a)
+        return t, x, sp, u
+
+    def close(self) -> dict:
+        codes = stop_all(self.procs)
+        try:
+            self.ex.shutdown()
+            self.node.destroy_node()
+        except Exception:  # noqa: BLE001
+            pass
+        self.context.try_shutdown()
+        return codes
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _key(t: float) -> tuple[int, int]:
+    ns = int(round(t * 1e9))
+    return (ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def _ffill(a) -> None:
+    last = np.nan
+    for i in range(a.size):
+        if np.isnan(a[i]):
+            a[i] = last
+        else:
+            last = a[i]
+
+
+def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_duration: float = 12.0,
+                   start: float = 0.05, params_file: str | None = None, compare: bool = True) -> dict:
+    """Run the lockstep graph demo; returns the metric dict (plus ``"_run"`` details)."""
+    t_wall = time.monotonic()
+    log_dir = out_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
+    os.makedirs(log_dir, exist_ok=True)
+    target = start + STEP
+    offset = target - SINE["amplitude"] * math.sin(SINE["phase"])
+    with LockstepGraph(log_dir, plant_params={"initial_position": start}, params_file=params_file) as g:
+        g.setpoint(["step", "--target", repr(target)])
+        g.spin_for(0.3)
+        g.run_to(step_duration)
+        sine = g.setpoint(["sine", "--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
+                           repr(SINE["phase"]), "--offset", repr(offset), "--duration", repr(sine_duration),
+                           "--rate", "1000"], sim_time=True, wait=False)
+        n0 = len(g.setpoints_seen)
+        if not g.spin_until(lambda: len(g.setpoints_seen) > n0, 30.0):
+            raise RuntimeError("setpoint sine published nothing: " + sine.output()[-300:])
+        g.spin_for(0.3)
+        g.run_to(step_duration + sine_duration)
+        t, x, sp, u = g.series()
+        codes = g.close()
+    t_wall = time.monotonic() - t_wall
+    ms = t < step_duration
+    metrics = {"step": step_metrics(t[ms], x[ms], start, target),
+               "sine": sine_metrics(t[~ms], x[~ms], sine_reference(t[~ms], step_duration, offset))}
+    run = {"wall_time_s": t_wall, "sim_time_s": float(t[-1] + 1e-3), "samples": int(t.size),
+           "real_time_factor": float((t[-1] + 1e-3) / t_wall), "exit_codes": codes, "log_dir": log_dir}
+    if compare:
+        xs, _ = replay(sp, start=start)
+        run["replay_max_abs_diff_m"] = float(np.max(np.abs(xs - x)))
+        ip = in_process_metrics(step_duration=step_duration, sine_duration=sine_duration, start=start)
+        run["in_process"] = {"step": ip["step"], "sine": ip["sine"]}
+        # the same held-sample semantics in process: replayed sine part only (derivatives 0)
+        run["replay_metrics"] = {"step": step_metrics(t[ms], xs[ms], start, target),
+                                 "sine": sine_metrics(t[~ms], xs[~ms], sine_reference(t[~ms], step_duration, offset))}
+    metrics["_run"] = run
+    metrics["_series"] = {"t": t, "x_p": x, "setpoint": sp, "u": u}
+    if out_dir:
+        _write_outputs(out_dir, t, x, sp, u, step_duration, offset)
+    return metrics
+
+
+def _write_outputs(out_dir, t, x, sp, u, step_duration, offset) -> None:
+    path = os.path.join(out_dir, "graph_demo.csv")
+    np.savetxt(path, np.column_stack([t, x, sp, u]), delimiter=",", header="t,x_p,setpoint,u", comments="")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except Exception:  # noqa: BLE001 - plots are optional
+        return
+    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    ax[0].plot(t, sp * 1e3, label="setpoint (held samples)")
+    ax[0].plot(t, x * 1e3, label="x_p (plant_sim, lockstep)")
+    ax[0].set_ylabel("mm")
+    ax[0].legend()
+    ax[1].plot(t, u)
+    ax[1].set_ylabel("u [V]")
+    ax[1].set_xlabel("simulated time [s]")
+    fig.suptitle("node graph over DDS: 20 mm step, then the thesis sine")
+    fig.savefig(os.path.join(out_dir, "graph_demo.png"), dpi=100)
+    plt.close(fig)
+
+
+def main(args=None) -> int:
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(prog="hydraulic-graph-demo")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--json", action="store_true")
+    o = ap.parse_args(args)
+    m = run_graph_demo(o.out)
+    m.pop("_series")
+    print(json.dumps(m, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,21 @@
+"""Effect catalogue: one module per effect; ``CATALOGUE`` lists the shipped (proven) ones.
+
+Sensor artefacts come first: the diagnosis checks them before plant physics."""
+from importlib import import_module
+
+SHIPPED = ("valve_transport_delay", "sensor_lag", "pressure_sensor_offset", "internal_leakage", "payload_mass",
+           "valve_deadband", "valve_asymmetry", "supply_pressure_drop", "position_dependent_friction",
+           "friction_drift", "entrained_air")
+ALL = SHIPPED
+
+
+def load(names=None):
+    """Effect objects by name (default: the shipped catalogue), in catalogue order."""
+    names = list(names) if names is not None else list(SHIPPED)
+    for n in names:
+        if n not in ALL:
+            raise KeyError(f"unknown effect '{n}'; known: {', '.join(ALL)}")
+    return [import_module(f"{__name__}.{n}").EFFECT for n in names]
+
+
+CATALOGUE = SHIPPED

@@ -1,0 +1,162 @@
+"""Windowed multiple-shooting replay of a recording's logged valve command.
+
+The recording is cut into windows; each window starts from a state estimated
+from the measurements (smoothed x_v, x_p, p1, p2; x_v' and v_p from
+Savitzky-Golay derivatives; the bristle state z from the quasi-static LuGre
+force balance) and is simulated with the recorded ``u`` (numba, windows in
+parallel). A :class:`SensorArtefacts` maps true to measured signals (pressure
+offsets, position lag) and back for the start states.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+from scipy.signal import lfilter, savgol_filter
+
+from ..model.parameters import IDX_VDELAY
+from ..model.plant import N_STATE, friction_scale
+from ..sim.integrator import advance
+
+CHANNELS = ("x_p", "p1", "p2", "x_v")
+STATE_OF = {"x_v": 0, "x_p": 2, "p1": 4, "p2": 5}
+
+
+@dataclass(frozen=True)
+class SensorArtefacts:
+    """Measured = true + offset (pressures, Pa); position through a first-order lag (s)."""
+
+    offset_p1: float = 0.0
+    offset_p2: float = 0.0
+    position_lag: float = 0.0
+
+
+@njit(cache=True)
+def _u_at(u, j):
+    if j < 0:
+        return u[0]
+    return u[j]
+
+
+@njit(cache=True, parallel=True)
+def replay_kernel(P, u, starts, length, y0s, dt, n_sub, out):
+    """out[w, i, :] = true (x_p, p1, p2, x_v) at sample starts[w] + i, from y0s[w]."""
+    nw = starts.shape[0]
+    d = P[IDX_VDELAY]
+    nd = int(np.floor(d / dt + 1e-9))
+    frac = d / dt - nd
+    for w in prange(nw):
+        y = y0s[w].copy()
+        work = np.zeros((5, N_STATE))
+        J = np.zeros((N_STATE, N_STATE))
+        piv = np.zeros(N_STATE, dtype=np.int64)
+        for i in range(length):
+            k = starts[w] + i
+            out[w, i, 0] = y[2]
+            out[w, i, 1] = y[4]
+            out[w, i, 2] = y[5]
+            out[w, i, 3] = y[0]
+            if i == length - 1:
+                break
+            t = k * dt
+            if d <= 0.0:
+                advance(t, y, u[k], dt, n_sub, P, work, J, piv)
+            elif frac > 1e-9:
+                n1 = max(1, int(np.ceil(n_sub * frac)))
+                advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
+                advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
+            else:
+                advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
+
+
+class Smoothed:
+    """Savitzky-Golay smoothed signals and derivatives of a recording (computed once)."""
+
+    def __init__(self, rec):
+        dt = rec.dt
+        self.dt = dt
+        self.x_v = savgol_filter(rec.x_v, 7, 2)
+        self.x_v_d = savgol_filter(rec.x_v, 7, 2, deriv=1, delta=dt)
+        self.x_p = savgol_filter(rec.x_p, 31, 2)
+        self.v_p = savgol_filter(rec.x_p, 31, 2, deriv=1, delta=dt)
+        self.a_p = savgol_filter(rec.x_p, 61, 2, deriv=2, delta=dt)
+        self.p1 = savgol_filter(rec.p1, 15, 2)
+        self.p2 = savgol_filter(rec.p2, 15, 2)
+
+
+def start_states(sm: Smoothed, params, starts, art: SensorArtefacts) -> np.ndarray:
+    """Estimated true state (x_v, x_v', x_p, v_p, p1, p2, z) at each window start."""
+    P = params.to_array()
+    y = np.zeros((len(starts), N_STATE))
+    s = np.asarray(starts)
+    v = sm.v_p[s]
+    y[:, 0] = sm.x_v[s]
+    y[:, 1] = sm.x_v_d[s]
+    y[:, 2] = sm.x_p[s] + art.position_lag * v
+    y[:, 3] = v
+    y[:, 4] = sm.p1[s] - art.offset_p1
+    y[:, 5] = sm.p2[s] - art.offset_p2
+    a1, a2 = params.area_1, params.area_2
+    m = params["mass"]
+    force = y[:, 4] * a1 - y[:, 5] * a2 - m * params["gravity"] - m * sm.a_p[s] - params["alpha2"] * v
+    sc = np.array([friction_scale(y[i, 2], s[i] * sm.dt, P) for i in range(len(s))])
+    g = (params["alpha0"] + params["alpha1"] * np.exp(-(v / params["v_s"]) ** 2)) * sc
+    zmax = g / params["sigma0"]
+    y[:, 6] = np.clip(force / params["sigma0"], -zmax, zmax)
+    return y
+
+
+def _run(P, u, starts, length, y0, dt, n_sub):
+    out = np.zeros((len(starts), length, 4))
+    replay_kernel(P, u, starts, int(length), np.ascontiguousarray(y0), float(dt), int(n_sub), out)
+    return out
+
+
+def _to_measured(out, rec, sm, starts, art):
+    out[:, :, 1] += art.offset_p1
+    out[:, :, 2] += art.offset_p2
+    if art.position_lag > 0.0:
+        a = np.exp(-rec.dt / art.position_lag)
+        for w, s in enumerate(starts):
+            out[w, :, 0] = lfilter([1.0 - a], [1.0, -a], out[w, :, 0], zi=[a * sm.x_p[s]])[0]
+    return out
+
+
+def replay(rec, sm: Smoothed, params, starts, length: int, art: SensorArtefacts = SensorArtefacts(),
+           n_sub: int = 1, weights=None, measured=None, skip: int = 20) -> np.ndarray:
+    """Predicted measured (x_p, p1, p2, x_v) per window: array (n_windows, length, 4).
+
+    With ``weights`` (1/noise std per channel) and ``measured`` windows, the
+    bristle state z of each window start is refined by one Gauss-Newton step
+    on the weighted residual (it is not observable from a quasi-static balance
+    while the piston sticks)."""
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
+    y0 = start_states(sm, params, starts, art)
+    P = params.to_array()
+    u = np.ascontiguousarray(rec.u, float)
+    if weights is None or measured is None:
+        return _to_measured(_run(P, u, starts, length, y0, rec.dt, n_sub), rec, sm, starts, art)
+    nw = len(starts)
+    dz = 2e-5
+    y1 = y0.copy()
+    y1[:, 6] += dz
+    both = _run(P, u, np.concatenate([starts, starts]), length, np.concatenate([y0, y1]), rec.dt, n_sub)
+    o0 = _to_measured(both[:nw].copy(), rec, sm, starts, art)
+    o1 = _to_measured(both[nw:].copy(), rec, sm, starts, art)
+    w = np.asarray(weights)[None, None, :]
+    r = ((measured - o0) * w)[:, skip:, :]
+    jac = ((o1 - o0) / dz * w)[:, skip:, :]
+    step = (jac * r).sum(axis=(1, 2)) / np.maximum((jac * jac).sum(axis=(1, 2)), 1e-300)
+    g = params["alpha0"] + params["alpha1"]
+    zmax = 1.5 * g / params["sigma0"]
+    y2 = y0.copy()
+    y2[:, 6] = np.clip(y0[:, 6] + step, -zmax, zmax)
+    return _to_measured(_run(P, u, starts, length, y2, rec.dt, n_sub), rec, sm, starts, art)
+
+
+def measured_windows(rec, starts, length: int) -> np.ndarray:
+    """Measured (x_p, p1, p2, x_v) cut into the same windows."""
+    cols = np.stack([rec.x_p, rec.p1, rec.p2, rec.x_v], axis=1)
+    idx = np.asarray(starts)[:, None] + np.arange(length)[None, :]
+    return cols[idx]

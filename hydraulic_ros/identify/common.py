@@ -1,0 +1,194 @@
+"""Shared helpers of the identification experiments (thesis chapters III and V).
+
+- :class:`IdentificationError`: a recording that cannot serve the experiment
+  (one-line message; the CLI prints it and exits 2).
+- :class:`Estimate`, :class:`IdentResult`: estimates with standard errors, notes,
+  the parameter updates for the YAML and a plotting callback.
+- :func:`sg_derivative`: noise-robust derivatives by Savitzky-Golay filtering
+  (local least-squares polynomial, so the derivative of white sensor noise is
+  attenuated by the window while a polynomial signal passes unbiased; the
+  thesis used a differentiator plus ``1/(0.4 s + 1)``, which lags).
+- :func:`lsq_stderr`: standard errors from the Jacobian of a least-squares fit.
+- :func:`constant_runs`: runs of constant valve command.
+- LVDT scale of the DTR-451 (14 V over 0.1524 m) for the thesis' gain ``K``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+# DTR-451 piston LVDT: -7..+7 V over the 0.1524 m stroke (plant-model.md errata:
+# the thesis' K is piston-LVDT volts per valve volt).
+LVDT_VOLTS_PER_METRE = 14.0 / 0.1524
+
+
+class IdentificationError(ValueError):
+    """The data cannot serve the experiment; the message is one line."""
+
+
+@dataclass
+class Estimate:
+    """One identified quantity: value, standard error (nan if unknown), unit, how it was obtained."""
+
+    name: str
+    value: float
+    stderr: float = float("nan")
+    unit: str = ""
+    note: str = ""
+
+    def text(self) -> str:
+        se = f" +- {self.stderr:.3g}" if np.isfinite(self.stderr) else ""
+        unit = f" {self.unit}" if self.unit else ""
+        note = f"  ({self.note})" if self.note else ""
+        return f"{self.name} = {self.value:.6g}{se}{unit}{note}"
+
+
+@dataclass
+class IdentResult:
+    """Outcome of one experiment.
+
+    ``estimates``: name -> :class:`Estimate` (YAML names for model parameters,
+    plus ``bandwidth_hz``/``stiction_N`` style extras); ``updates``: parameter
+    name -> value written into the YAML; ``notes``: lines for the report;
+    ``details``: JSON-able extra data; ``plot(fig)`` draws the fit.
+    """
+
+    experiment: str
+    estimates: dict = field(default_factory=dict)
+    updates: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    details: dict = field(default_factory=dict)
+    plot: Callable | None = None
+
+    def add(self, name, value, stderr=float("nan"), unit="", note="", update=False):
+        self.estimates[name] = Estimate(name, float(value), float(stderr), unit, note)
+        if update:
+            self.updates[name] = float(value)
+        return self.estimates[name]
+
+    def summary(self) -> str:
+        lines = [f"{self.experiment}:"]
+        lines += ["  " + e.text() for e in self.estimates.values()]
+        lines += ["  note: " + n for n in self.notes]
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        d = {name: e.value for name, e in self.estimates.items()}
+        d["stderr"] = {name: (e.stderr if np.isfinite(e.stderr) else None) for name, e in self.estimates.items()}
+        d["experiment"] = self.experiment
+        d["notes"] = list(self.notes)
+        if self.details:
+            d["details"] = self.details
+        return d
+
+
+class Progress:
+    """Progress lines on stderr, only once a fit has run longer than ``after`` s (at most every ``every`` s)."""
+
+    def __init__(self, label: str, after: float = 2.0, every: float = 1.0, stream=None):
+        self.label, self.after, self.every = label, after, every
+        self.t0 = time.monotonic()
+        self.last = -1e9
+        self.stream = stream
+
+    def __call__(self, message: str) -> None:
+        now = time.monotonic()
+        if now - self.t0 >= self.after and now - self.last >= self.every:
+            self.last = now
+            print(f"{self.label}: {message} ({now - self.t0:.1f} s)", file=self.stream or sys.stderr, flush=True)
+
+
+def odd_window(n: int, at_least: int = 5, at_most: int | None = None) -> int:
+    n = max(int(n), at_least)
+    if at_most is not None:
+        n = min(n, at_most if at_most % 2 else at_most - 1)
+    return n if n % 2 else n + 1
+
+
+def sg_derivative(y, dt: float, window_s: float = 0.05, order: int = 1, polyorder: int = 3) -> np.ndarray:
+    """``order``-th derivative of ``y`` by a Savitzky-Golay filter over ``window_s`` seconds.
+
+    Savitzky-Golay = local least-squares polynomial fit: unbiased for signals
+    that are locally polynomial, and the white-noise gain of the first
+    derivative falls as ``window^-1.5`` (no phase lag, unlike a low-pass
+    filtered difference).
+    """
+    y = np.asarray(y, dtype=float)
+    w = odd_window(round(window_s / dt), at_least=polyorder + 2, at_most=y.size)
+    if w <= polyorder:
+        raise IdentificationError(f"too few samples ({y.size}) for a derivative window of {window_s:g} s")
+    return savgol_filter(y, w, polyorder, deriv=order, delta=dt, mode="interp")
+
+
+def sg_smooth(y, dt: float, window_s: float = 0.05, polyorder: int = 3) -> np.ndarray:
+    """Savitzky-Golay smoothing of ``y`` over ``window_s`` seconds."""
+    y = np.asarray(y, dtype=float)
+    w = odd_window(round(window_s / dt), at_least=polyorder + 2, at_most=y.size)
+    return savgol_filter(y, w, polyorder, mode="interp")
+
+
+def noise_std(y) -> float:
+    """White-noise standard deviation of ``y`` from its third differences (signal-insensitive)."""
+    d = np.diff(np.asarray(y, dtype=float), 3)
+    if d.size < 3:
+        return 0.0
+    mad = np.median(np.abs(d - np.median(d)))
+    return float(1.4826 * mad / np.sqrt(20.0))  # var of 3rd difference of white noise = 20 sigma^2
+
+
+def lsq_stderr(sol, n_params: int | None = None) -> np.ndarray:
+    """Standard errors of a ``scipy.optimize.least_squares`` solution: ``sqrt(diag(s^2 (J^T J)^-1))``,
+    ``s^2 = SSR/(n - p)``. Parameters at an active bound get their unconstrained error."""
+    J = np.atleast_2d(sol.jac)
+    n, p = J.shape
+    p = n_params or p
+    dof = max(n - p, 1)
+    s2 = 2.0 * sol.cost / dof
+    try:
+        cov = np.linalg.pinv(J.T @ J) * s2
+    except np.linalg.LinAlgError:
+        return np.full(p, np.nan)
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+
+
+def linear_lsq(X, Y):
+    """Ordinary least squares ``X a = Y``: (a, standard errors, residual rms)."""
+    X = np.atleast_2d(np.asarray(X, float))
+    Y = np.asarray(Y, float)
+    a, *_ = np.linalg.lstsq(X, Y, rcond=None)
+    r = Y - X @ a
+    dof = max(Y.size - X.shape[1], 1)
+    s2 = float(r @ r) / dof
+    cov = np.linalg.pinv(X.T @ X) * s2
+    return a, np.sqrt(np.clip(np.diag(cov), 0, None)), float(np.sqrt(np.mean(r * r)))
+
+
+def constant_runs(u, min_len: int, tol: float = 1e-6):
+    """``[(i0, i1), ...]`` half-open index runs where ``u`` stays within ``tol`` of the run's first value."""
+    u = np.asarray(u, float)
+    runs = []
+    i0 = 0
+    n = u.size
+    for i in range(1, n + 1):
+        if i == n or abs(u[i] - u[i0]) > tol:
+            if i - i0 >= min_len:
+                runs.append((i0, i))
+            i0 = i
+    return runs
+
+
+def driving_force(rec, params) -> np.ndarray:
+    """``p1 A1 - p2 A2 - m g`` (eq. 5.4 / 5.17), N: the friction at zero acceleration."""
+    return rec.p1 * params.area_1 - rec.p2 * params.area_2 - params["mass"] * params["gravity"]
+
+
+def require_duration(rec, seconds: float, experiment: str) -> None:
+    if rec.duration < seconds:
+        raise IdentificationError(
+            f"recording {rec.source or '(in memory)'} is too short for {experiment}: "
+            f"{rec.duration:.3g} s, need at least {seconds:g} s")

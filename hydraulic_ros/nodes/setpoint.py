@@ -1,0 +1,207 @@
+"""setpoint: publish the piston setpoint the smc_controller consumes.
+
+    setpoint step --target 0.07            # absolute, m
+    setpoint step --amplitude 0.02         # relative to the measured position (reads /hydraulic/joint_states)
+    setpoint sine --amplitude 0.02 --omega 0.5 --phase 0.785 --offset 0.05 --duration 12 [--rate 100]
+    setpoint sine ... --ros-args -p use_sim_time:=true   # sample the sine on /clock (plant_sim lockstep)
+
+Topic ``/hydraulic/setpoint``, std_msgs/Float64 (absolute piston position, m),
+reliable, transient local, depth 1. ``step`` waits until a subscriber (the
+controller) is matched, publishes, waits for the acknowledgement and exits;
+``sine`` publishes ``offset + amplitude sin(omega t + phase)`` sampled at
+``--rate`` Hz (t from the first sample, node clock: wall time, or simulated
+time with ``use_sim_time``) for ``--duration`` s and exits; the controller
+holds the last value. The controller treats every sample as a held value
+(derivatives 0), see smc_controller.
+
+On a ROS install a plain step also works with
+``ros2 topic pub --once /hydraulic/setpoint std_msgs/msg/Float64 "{data: 0.07}"``.
+
+Bad input (outside the stroke 0..L of ``config/hydraulic_ros.yaml`` or
+``--stroke``, non-positive duration/amplitude/omega/rate, non-finite values)
+ends with one line on stderr and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+ERR = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        print(f"setpoint: error: {message}", file=sys.stderr)
+        raise SystemExit(ERR)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="setpoint", description="Publish the piston setpoint on /hydraulic/setpoint (m).")
+    ap.add_argument("--wait", type=float, default=15.0, help="seconds to wait for a subscriber / joint state (default 15)")
+    ap.add_argument("--stroke", type=float, default=None, help="stroke L in m (default: config/hydraulic_ros.yaml)")
+    sub = ap.add_subparsers(dest="kind", required=True)
+    st = sub.add_parser("step", help="one setpoint")
+    g = st.add_mutually_exclusive_group(required=True)
+    g.add_argument("--target", type=float, help="absolute setpoint, m")
+    g.add_argument("--amplitude", type=float, help="step relative to the measured position, m (non-zero)")
+    sn = sub.add_parser("sine", help="sampled sine")
+    sn.add_argument("--amplitude", type=float, required=True, help="m, > 0")
+    sn.add_argument("--omega", type=float, required=True, help="rad/s, > 0")
+    sn.add_argument("--phase", type=float, default=0.0, help="rad")
+    sn.add_argument("--offset", type=float, required=True, help="m")
+    sn.add_argument("--duration", type=float, required=True, help="s, > 0")
+    sn.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
+    for p in (st, sn):
+        p.error = ap.error  # type: ignore[method-assign]
+    return ap
+
+
+def _check(opts, stroke: float) -> str | None:
+    nums = {k: v for k, v in vars(opts).items() if isinstance(v, float)}
+    for k, v in nums.items():
+        if not math.isfinite(v):
+            return f"--{k} must be finite, got {v}"
+    if opts.wait <= 0:
+        return f"--wait must be > 0 s, got {opts.wait:g}"
+    if opts.kind == "step":
+        if opts.target is not None and not 0.0 <= opts.target <= stroke:
+            return f"--target {opts.target:g} m is outside the stroke 0..{stroke:g} m"
+        if opts.amplitude is not None and opts.amplitude == 0.0:
+            return "--amplitude must be non-zero"
+        return None
+    for k in ("amplitude", "omega", "duration", "rate"):
+        if getattr(opts, k) <= 0:
+            return f"--{k} must be > 0, got {getattr(opts, k):g}"
+    lo, hi = opts.offset - opts.amplitude, opts.offset + opts.amplitude
+    if lo < 0.0 or hi > stroke:
+        return f"sine {lo:g}..{hi:g} m (offset +- amplitude) leaves the stroke 0..{stroke:g} m"
+    return None
+
+
+def main(args=None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if args is None else ["setpoint", *args])
+    ros_argv = argv
+    try:
+        opts = build_parser().parse_args(remove_ros_args(argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    stroke = opts.stroke
+    if stroke is None:
+        from ..model.parameters import ParameterError, load_parameters
+
+        try:
+            stroke = load_parameters()["stroke"]
+        except ParameterError as exc:
+            print(f"setpoint: error: {exc}", file=sys.stderr)
+            return ERR
+    reason = _check(opts, stroke)
+    if reason:
+        print(f"setpoint: error: {reason}", file=sys.stderr)
+        return ERR
+    return _run(opts, stroke, ros_argv)
+
+
+def _run(opts, stroke: float, ros_argv) -> int:
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
+    from rosgraph_msgs.msg import Clock as ClockMsg
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from .. import topics
+    from .common import SENSOR_QOS, SETPOINT_QOS, parse_joint_state, stamp_to_float
+
+    try:
+        rclpy.init(args=ros_argv)
+    except Exception as exc:  # noqa: BLE001
+        print(f"setpoint: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return ERR
+    node = rclpy.create_node("setpoint")
+    ex = EventsExecutor()
+    ex.add_node(node)
+    pub = node.create_publisher(Float64, topics.SETPOINT, SETPOINT_QOS)
+    code = 0
+
+    def spin_until(pred, timeout):
+        end = time.monotonic() + timeout
+        while not pred() and time.monotonic() < end and rclpy.ok():
+            ex.spin_until_future_complete(Future(), timeout_sec=0.005)
+        return pred()
+
+    try:
+        if not spin_until(lambda: pub.get_subscription_count() > 0, opts.wait):
+            print(f"setpoint: error: no subscriber on {topics.SETPOINT} within {opts.wait:g} s (is smc_controller running?)",
+                  file=sys.stderr)
+            return ERR
+        if opts.kind == "step":
+            target = opts.target
+            if target is None:
+                pos = []
+                node.create_subscription(JointState, topics.JOINT_STATES, lambda m: pos.append(parse_joint_state(m)[1]), SENSOR_QOS)
+                if not spin_until(lambda: bool(pos), opts.wait):
+                    print(f"setpoint: error: no {topics.JOINT_STATES} within {opts.wait:g} s to take --amplitude from",
+                          file=sys.stderr)
+                    return ERR
+                target = pos[-1] + opts.amplitude
+                if not 0.0 <= target <= stroke:
+                    print(f"setpoint: error: x_p {pos[-1]:g} + amplitude {opts.amplitude:g} = {target:g} m is outside the "
+                          f"stroke 0..{stroke:g} m", file=sys.stderr)
+                    return ERR
+            pub.publish(Float64(data=float(target)))
+            pub.wait_for_all_acked(Duration(seconds=opts.wait))
+            node.get_logger().info(f"setpoint {target:g} m published")
+            return 0
+        # sine
+        sim = bool(node.get_parameter("use_sim_time").value)
+        state = {"t0": None, "next": 0.0, "done": False, "n": 0}
+        period = 1.0 / opts.rate
+
+        def tick(now: float):
+            if state["done"]:
+                return
+            if state["t0"] is None:
+                state["t0"] = now
+            t = now - state["t0"]
+            if t + 1e-9 < state["next"]:
+                return
+            if t > opts.duration + 1e-9:
+                state["done"] = True
+                return
+            x = opts.offset + opts.amplitude * math.sin(opts.omega * t + opts.phase)
+            pub.publish(Float64(data=x))
+            state["n"] += 1
+            state["next"] = (math.floor(t / period + 1e-6) + 1) * period
+
+        if sim:
+            # sample on every /clock message (lockstep: once per simulated sample)
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+            node.create_subscription(ClockMsg, topics.CLOCK, lambda m: tick(stamp_to_float(m.clock)),
+                                     QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        else:
+            node.create_timer(period, lambda: tick(time.monotonic()))
+        if not spin_until(lambda: state["done"], opts.duration + 3600.0 if sim else opts.duration + opts.wait):
+            return ERR
+        pub.wait_for_all_acked(Duration(seconds=2.0))
+        node.get_logger().info(f"sine done: {state['n']} setpoints")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        try:
+            ex.shutdown()
+            node.destroy_node()
+        except Exception:  # noqa: BLE001
+            pass
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""Command-line tools refuse bad input with one line and a non-zero exit."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hydraulic_ros.cli import demo
+
+
+def _run(mod, *args):
+    return subprocess.run([sys.executable, "-m", mod, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_unknown_option_one_line():
+    r = _run("hydraulic_ros.cli.demo", "--bogus")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "--bogus" in r.stderr
+
+
+def test_bad_params_file(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    beta: -5\n")
+    r = _run("hydraulic_ros.cli.demo", "--params", str(f), "--no-robustness")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "'beta'" in r.stderr
+
+
+def test_demo_json_and_plots(tmp_path, capsys):
+    assert demo.main(["--json", "--no-robustness", "--plots", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["step"]["steady_state_error_m"] < 5e-5
+    assert out["chattering"]["ratio"] >= 10
+    assert {p.name for p in tmp_path.iterdir()} >= {"step.png", "sine.png"}

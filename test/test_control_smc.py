@@ -1,0 +1,66 @@
+"""Sliding-mode controller: gains validation and the thesis' closed-loop results."""
+import math
+
+import numpy as np
+import pytest
+
+from hydraulic_ros.control.references import Sine, Step, evaluate
+from hydraulic_ros.control.sliding_mode import GainError, SlidingModeGains
+from hydraulic_ros.model.parameters import load_parameters
+from hydraulic_ros.sim import thesis_runs as tr
+
+
+@pytest.mark.parametrize("kw,fragment", [
+    (dict(eps=0.0), "eps"), (dict(eps=-1.0), "eps"), (dict(lambda1=0.0), "unstable"),
+    (dict(lambda2=-3.0), "unstable"), (dict(switching_law="foo"), "unknown"), (dict(eta=float("nan")), "finite"),
+])
+def test_invalid_gains_refused(kw, fragment):
+    with pytest.raises(GainError, match=fragment):
+        SlidingModeGains(**kw).validate()
+
+
+def test_reference_derivatives_are_consistent():
+    for ref in (Step(0.05, 0.02, 0.1, 0.05), Sine(0.02, 0.5, math.pi / 4, 0.05)):
+        t = np.linspace(0.15, 2.0, 2001)
+        d = evaluate(ref, t)
+        dt = t[1] - t[0]
+        for k in range(3):
+            num = np.gradient(d[:, k], dt)
+            assert np.allclose(num[5:-5], d[5:-5, k + 1], atol=1e-3 * max(1.0, np.abs(d[:, k + 1]).max()))
+    assert evaluate(Step(0.05, 0.02, 0.0, 0.05), [10.0])[0, 0] == pytest.approx(0.07, abs=1e-9)
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_parameters()
+
+
+def test_step_meets_thesis(params):
+    _, m = tr.run_step(params, tr.STEP_GAINS_1KHZ)
+    assert 0.8 < m["settling_time_s"] < 1.5  # thesis: about 1 s
+    assert m["steady_state_error_m"] < 5e-5  # thesis: < 0.05 mm
+    assert m["overshoot_pct"] < 5.0
+
+
+def test_sine_is_tracked(params):
+    _, m = tr.run_sine(params, tr.SINE_GAINS_1KHZ)
+    assert m["rms_error_m"] < 1.5e-3
+    assert m["max_error_m"] < 5e-3
+
+
+def test_boundary_layer_cuts_chattering_tenfold(params):
+    c = tr.chattering(params, tr.STEP_GAINS_1KHZ)
+    assert c["ratio"] >= 10.0
+    # with the thesis' eps = 0.1 at 1 kHz it does not (the numerics note of plant-model.md)
+    assert tr.chattering(params, tr.THESIS_STEP_GAINS)["ratio"] < 10.0
+
+
+def test_smc_beats_proportional_when_friction_differs(params):
+    cases = tr.robustness(params, tr.STEP_GAINS_1KHZ)
+    low = [c for c in cases if c.sigma1 <= 1e4]
+    assert len(low) == 4
+    for c in low:
+        assert c.smc_steady_state_error_m < 1e-4
+        assert c.smc_rms_error_m < c.p_rms_error_m
+    for c in cases:
+        assert c.meets or c.why.startswith("physics")

@@ -1,0 +1,121 @@
+"""Failure behaviour over DDS: watchdog after the controller is killed, stale sensors, bad setpoints,
+bad input to the executables (one line, exit 2)."""
+import math
+import signal
+import time
+
+import pytest
+from rosutil import RosHarness, run_tool, start_node, stop_all
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from hydraulic_ros import topics
+from hydraulic_ros.nodes.common import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS, make_joint_state, make_pressure
+from hydraulic_ros.nodes.friction_estimator import make_estimate
+from hydraulic_ros.control.runtime import FrictionEstimate
+
+
+def test_killed_controller_watchdog_zeroes_valve(tmp_path):
+    procs = []
+    try:
+        procs.append(start_node("hydraulic_ros.nodes.plant_sim", ros_params={"watchdog_timeout": 0.05}, log_dir=tmp_path))
+        procs.append(start_node("hydraulic_ros.nodes.friction_estimator", log_dir=tmp_path))
+        ctl = start_node("hydraulic_ros.nodes.smc_controller", log_dir=tmp_path)
+        procs.append(ctl)
+        with RosHarness() as h:
+            js = h.collect(JointState, topics.JOINT_STATES, SENSOR_QOS)
+            dg = h.collect(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, SENSOR_QOS)
+            sp = h.node.create_publisher(Float64, topics.SETPOINT, SETPOINT_QOS)
+            assert h.spin_until(lambda: len(dg) > 20, 30), ctl.output()
+            assert h.wait_for_subscribers(sp)
+            sp.publish(Float64(data=0.14))
+            assert h.spin_until(lambda: abs(js[-1][1].position[1]) > 1.0, 5), "valve never opened"
+            t_kill = time.monotonic()
+            ctl.proc.send_signal(signal.SIGKILL)
+            assert h.spin_until(lambda: js[-1][0] > t_kill and abs(js[-1][1].position[1]) < 0.05, 2.0)
+            t_zero = next(tm for tm, m in js if tm > t_kill and abs(m.position[1]) < 0.05)
+            # watchdog 50 ms + valve lag (two ~0.5 ms poles) + delivery
+            assert t_zero - t_kill < 0.05 + 0.04, t_zero - t_kill
+            h.spin_for(0.2)
+            assert all(abs(m.position[1]) < 0.05 for m in js.since(t_zero + 0.02))
+        assert procs[0].wait_for_output("watchdog", 2)
+    finally:
+        stop_all(procs)
+
+
+def _sample(pubs, t, x_p):
+    js, p1, p2, est = pubs
+    js.publish(make_joint_state(t, x_p, 0.0))
+    p1.publish(make_pressure(t, 4.0e5, "chamber_1"))
+    p2.publish(make_pressure(t, 6.2e5, "chamber_2"))
+    m = make_estimate(make_joint_state(t, 0, 0).header.stamp, FrictionEstimate(x_p, 0.0, 0.0, 0.0, 0.0, 0.0))
+    est.publish(m)
+
+
+def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
+    procs = [start_node("hydraulic_ros.nodes.smc_controller", ros_params={"stale_timeout_periods": 10}, log_dir=tmp_path)]
+    try:
+        with RosHarness() as h:
+            n = h.node
+            pubs = (n.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS),
+                    n.create_publisher(type(make_pressure(0, 0, "")), topics.CHAMBER_1_PRESSURE, SENSOR_QOS),
+                    n.create_publisher(type(make_pressure(0, 0, "")), topics.CHAMBER_2_PRESSURE, SENSOR_QOS),
+                    n.create_publisher(JointState, topics.FRICTION_ESTIMATE, SENSOR_QOS))
+            sp = n.create_publisher(Float64, topics.SETPOINT, SETPOINT_QOS)
+            cmd = h.collect(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
+            dg = h.collect(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, SENSOR_QOS)
+            for p in (*pubs, sp):
+                assert h.wait_for_subscribers(p), procs[0].output()
+            t = [100.0]
+
+            def feed(seconds):
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    t[0] += 2e-3
+                    _sample(pubs, t[0], 0.05)
+                    h.spin_for(0.002)
+
+            for _ in range(20):
+                feed(0.25)
+                if dg:
+                    break
+            assert dg and dg[-1][1].data[7] == 0.0, procs[0].output()
+            for bad in (0.5, -0.01, math.nan, math.inf):
+                sp.publish(Float64(data=bad))
+                feed(0.1)
+                assert dg[-1][1].data[8] == pytest.approx(0.05), bad  # refused: still holding 0.05
+            sp.publish(Float64(data=0.06))
+            feed(0.2)
+            assert dg[-1][1].data[8] == pytest.approx(0.06)
+            assert abs(cmd[-1][1].data) > 0.1
+            # sensors stop
+            t_stop = time.monotonic()
+            assert h.spin_until(lambda: dg and dg[-1][1].data[7] == 1.0, 2.0)
+            assert cmd[-1][1].data == 0.0
+            assert time.monotonic() - t_stop < 0.5
+            feed(0.2)
+            assert dg[-1][1].data[7] == 0.0 and abs(cmd[-1][1].data) > 0.1  # resumed cleanly
+        out = procs[0].output()
+        assert "refused" in out and "stale" in out and "resumed" in out
+    finally:
+        stop_all(procs)
+
+
+@pytest.mark.parametrize("module,args", [
+    ("hydraulic_ros.nodes.setpoint", ["step", "--target", "0.5"]),
+    ("hydraulic_ros.nodes.setpoint", ["sine", "--amplitude", "0.02", "--omega", "0.5", "--offset", "0.05", "--duration", "-1"]),
+    ("hydraulic_ros.nodes.setpoint", ["sine", "--amplitude", "0.1", "--omega", "0.5", "--offset", "0.05", "--duration", "3"]),
+    ("hydraulic_ros.nodes.setpoint", ["step", "--target", "nan"]),
+    ("hydraulic_ros.nodes.setpoint", ["jump"]),
+    ("hydraulic_ros.nodes.plant_sim", ["--ros-args", "-p", "clock_mode:=fast"]),
+    ("hydraulic_ros.nodes.smc_controller", ["--ros-args", "-p", "eps:=-1.0"]),
+    ("hydraulic_ros.nodes.smc_controller", ["--ros-args", "-p", "switching_law:=foo"]),
+    ("hydraulic_ros.nodes.friction_estimator", ["--ros-args", "-p", "velocity_estimator:=magic"]),
+    ("hydraulic_ros.cli.param", ["frobnicate"]),
+    ("hydraulic_ros.cli.launch", ["--params-file", "/nonexistent.yaml"]),
+])
+def test_bad_input_one_line_exit_2(module, args):
+    r = run_tool(module, args, timeout=60)
+    assert r.returncode == 2, (r.returncode, r.stdout[-500:], r.stderr[-500:])
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

@@ -1,0 +1,224 @@
+"""hardware_bridge over real DDS, with the device emulator in its own process.
+
+The valve is observed on the emulator side through its status reply
+(``query_status``: the voltage it really applies, the command flags, its own
+watchdog state), so these tests see what a real valve would get.
+"""
+import math
+import os
+import signal
+import time
+
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Bool, Float64
+
+from hydraulic_ros import topics
+from hydraulic_ros.drivers import protocol as proto
+from hydraulic_ros.drivers.calibration import DAC_STEP, quantise_command
+from hydraulic_ros.drivers.emulator import query_status
+from hydraulic_ros.nodes.common import COMMAND_QOS, ESTOP_QOS, SENSOR_QOS, parse_joint_state, stamp_to_float
+from rosutil import ROOT, RosHarness, free_udp_ports, run_tool, start_node, stop_all
+
+CONFIG = os.path.join(ROOT, "config", "hardware_bridge.yaml")
+BRIDGE = "hydraulic_ros.nodes.hardware_bridge"
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    log = tmp_path_factory.mktemp("bridge")
+    dev, loc = free_udp_ports(2)
+    procs = []
+    try:
+        procs.append(start_node("hydraulic_ros.drivers.emulator",
+                                ["--port", str(dev), "--bridge-port", str(loc), "--device-watchdog", "5", "--seed", "7"],
+                                log_dir=log))
+        procs.append(start_node(BRIDGE, params_file=CONFIG, ros_params={"device_port": dev, "local_port": loc},
+                                log_dir=log))
+        with RosHarness("bridge_test") as h:
+            h.js = h.collect(JointState, topics.JOINT_STATES, SENSOR_QOS)
+            h.p1 = h.collect(FluidPressure, topics.CHAMBER_1_PRESSURE, SENSOR_QOS)
+            h.p2 = h.collect(FluidPressure, topics.CHAMBER_2_PRESSURE, SENSOR_QOS)
+            h.ps = h.collect(FluidPressure, topics.SUPPLY_PRESSURE, SENSOR_QOS)
+            h.cmd = h.node.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
+            h.estop = h.node.create_publisher(Bool, topics.ESTOP, ESTOP_QOS)
+            h.reset = h.node.create_publisher(Bool, topics.ESTOP_RESET, ESTOP_QOS)
+            assert h.spin_until(lambda: len(h.js) > 100, 30), procs[1].output()
+            for pub in (h.cmd, h.estop, h.reset):
+                assert h.wait_for_subscribers(pub), procs[1].output()
+            h.dev, h.procs = dev, procs
+            yield h
+    finally:
+        stop_all(procs)
+
+
+def status(h):
+    return query_status("127.0.0.1", h.dev)
+
+
+def command_for(h, volts, seconds):
+    h.publish_until(h.cmd, Float64(data=volts), lambda: False, period=0.005, timeout=seconds)
+
+
+def test_calibrated_values_and_one_stamp_per_sample(rig):
+    h = rig
+    h.spin_for(0.3)
+    st = status(h)
+    js = [parse_joint_state(m) for m in h.js.msgs()[-200:]]
+    x_p = sum(j[1] for j in js) / len(js)
+    assert x_p == pytest.approx(st["x_p"], abs=5e-6)  # 200 samples: noise 5e-6/14 + quantisation
+    p1 = [m.fluid_pressure for m in h.p1.msgs()[-200:]]
+    p2 = [m.fluid_pressure for m in h.p2.msgs()[-200:]]
+    assert sum(p1) / len(p1) == pytest.approx(st["p1"], abs=1e3)
+    assert sum(p2) / len(p2) == pytest.approx(st["p2"], abs=1e3)
+    assert h.ps.msgs()[-1].fluid_pressure == pytest.approx(st["p_supply"], abs=1e4)
+    assert max(abs(p - st["p1"]) for p in p1) < 5 * 2e3 + 200
+    assert h.js.msgs()[-1].name == ["piston", "spool"]
+    # each sample: the same stamp on joint state and both chamber pressures
+    js_stamps = {stamp_to_float(m.header.stamp) for m in h.js.msgs()[-300:]}
+    p_stamps = [stamp_to_float(m.header.stamp) for m in h.p1.msgs()[-250:-50]]
+    assert sum(t in js_stamps for t in p_stamps) >= 0.95 * len(p_stamps)
+    assert h.p2.msgs()[-1].header.frame_id == "chamber_2"
+    # sample rate close to the emulator's 1 kHz
+    n0 = len(h.js)
+    h.spin_for(1.0)
+    assert 800 < len(h.js) - n0 < 1200
+
+
+def test_watchdog_zeroes_valve_when_commands_stop(rig):
+    h = rig
+    command_for(h, 2.0, 0.3)
+    st = status(h)
+    assert st["u_applied"] == pytest.approx(quantise_command(2.0), abs=1e-9)
+    t_last = time.monotonic()
+    h.cmd.publish(Float64(data=2.0))
+    time.sleep(0.015)
+    st = status(h)
+    assert st["u_applied"] == pytest.approx(2.0, abs=DAC_STEP), "zeroed before the 0.05 s watchdog timeout"
+    zero_at = None
+    while time.monotonic() - t_last < 1.0:
+        if status(h)["u_applied"] == 0.0:
+            zero_at = time.monotonic() - t_last
+            break
+        time.sleep(0.005)
+    assert zero_at is not None and 0.045 <= zero_at < 0.3, zero_at
+    n0 = status(h)["commands"]
+    time.sleep(0.1)
+    st = status(h)
+    assert st["u_applied"] == 0.0 and st["flags"] & proto.CMD_FLAG_NEUTRAL
+    assert st["commands"] > n0  # the bridge keeps sending 0 V: the device's own watchdog is not involved
+    assert not st["device_watchdog_tripped"]
+    assert "watchdog: no valve command within 0.05 s" in h.procs[1].output()
+
+
+def test_nan_command_refused(rig):
+    h = rig
+    command_for(h, 1.5, 0.2)
+    assert status(h)["u_applied"] == pytest.approx(1.5, abs=DAC_STEP)
+    h.cmd.publish(Float64(data=math.nan))
+    h.spin_for(0.02)  # well inside the watchdog timeout
+    assert status(h)["u_applied"] == 0.0
+    command_for(h, -1.0, 0.1)
+    assert status(h)["u_applied"] == pytest.approx(-1.0, abs=DAC_STEP)
+    h.cmd.publish(Float64(data=math.inf))
+    h.spin_for(0.02)
+    assert status(h)["u_applied"] == 0.0
+    assert "non-finite valve command refused" in h.procs[1].output()
+
+
+def test_estop_latches_until_reset(rig):
+    h = rig
+    command_for(h, 1.0, 0.1)
+    assert status(h)["u_applied"] == pytest.approx(1.0, abs=DAC_STEP)
+    h.estop.publish(Bool(data=True))
+    command_for(h, 1.0, 0.2)  # commands keep coming: still 0 V
+    st = status(h)
+    assert st["u_applied"] == 0.0 and st["flags"] & proto.CMD_FLAG_ESTOP
+    h.reset.publish(Bool(data=True))  # refused: the controller still asks for 1 V
+    command_for(h, 1.0, 0.2)
+    assert status(h)["u_applied"] == 0.0
+    h.estop.publish(Bool(data=False))  # false does nothing
+    command_for(h, 0.0, 0.1)
+    h.reset.publish(Bool(data=True))  # accepted: command is 0 V
+    command_for(h, 0.0, 0.05)
+    command_for(h, 1.0, 0.1)
+    st = status(h)
+    assert st["u_applied"] == pytest.approx(1.0, abs=DAC_STEP) and not st["flags"] & proto.CMD_FLAG_ESTOP, h.procs[1].output()[-1500:]
+    out = h.procs[1].output()
+    assert "e-stop latched" in out and "e-stop reset refused" in out and "e-stop reset" in out
+
+
+def test_shutdown_sends_zero_volts_and_exits_cleanly(rig):
+    h = rig
+    command_for(h, 1.0, 0.1)
+    assert status(h)["u_applied"] != 0.0
+    bridge = h.procs[1]
+    code = bridge.stop(signal.SIGTERM)
+    st = status(h)
+    assert code == 0 and st["u_applied"] == 0.0 and st["flags"] & proto.CMD_FLAG_NEUTRAL
+    assert not st["device_watchdog_tripped"]
+    assert "Traceback" not in bridge.output()
+
+
+@pytest.mark.parametrize("params, word", [
+    ({"watchdog_timeout": -1.0}, "watchdog_timeout"),
+    ({"device_port": 70000}, "device_port"),
+    ({"watchdog_timeout": 1}, "floating-point"),  # int for a float parameter
+    ({"soft_limit_min": 0.2}, "soft_limit_min"),  # above soft_limit_max
+    ({"file": "/nonexistent/hardware_bridge.yaml"}, "does not exist"),
+])
+def test_bad_parameters_one_line(params, word):
+    args = ["--ros-args"] + [a for k, v in params.items() for a in (("--params-file", v) if k == "file" else ("-p", f"{k}:={v}"))]
+    r = run_tool(BRIDGE, args, timeout=30)
+    assert r.returncode == 2
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and word in err[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_runtime_parameter_validation_keeps_old_value():
+    """In-process bridge with a fake driver: on_set_parameters refusals."""
+    import rclpy
+
+    from hydraulic_ros.nodes.hardware_bridge import HardwareBridge
+
+    class FakeDriver:
+        def __init__(self):
+            from hydraulic_ros.drivers.transport import DriverStats
+            self.stats, self.sent = DriverStats(), []
+
+        def open(self):
+            pass
+
+        def close(self):
+            pass
+
+        def read_sample(self, timeout):
+            time.sleep(timeout)
+
+        def write_command(self, volts, neutral=False, estop=False):
+            self.sent.append((volts, neutral, estop))
+            return volts
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    drv = FakeDriver()
+    node = HardwareBridge(driver=drv, context=ctx)
+    try:
+        r = node.set_parameters([Parameter("soft_limit_min", value=0.2)])[0]
+        assert not r.successful and "soft_limit_min" in r.reason
+        assert node.get_parameter("soft_limit_min").value == 0.002 and node.safety.config.soft_limit_min == 0.002
+        r = node.set_parameters([Parameter("watchdog_timeout", value=0.0)])[0]
+        assert not r.successful  # outside the declared range
+        r = node.set_parameters([Parameter("watchdog_timeout", value=0.1)])[0]
+        assert r.successful and node.safety.config.watchdog_timeout == 0.1
+        r = node.set_parameters([Parameter("device_port", value=1234)])[0]
+        assert not r.successful  # read-only
+        desc = node.describe_parameter("watchdog_timeout")
+        assert desc.floating_point_range[0].from_value == pytest.approx(1e-3) and "s" in desc.description
+        time.sleep(0.05)
+        assert drv.sent and all(v == 0.0 and n for v, n, _ in drv.sent)  # no sensor data: 0 V, neutral
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+    assert drv.sent[-1] == (0.0, True, False)

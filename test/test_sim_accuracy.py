@@ -1,0 +1,57 @@
+"""The fixed-step simulator against a tight-tolerance Radau reference of the same equations."""
+import numpy as np
+import pytest
+
+from hydraulic_ros.model.parameters import load_parameters
+from hydraulic_ros.sim.closed_loop import SensorModel, simulate_closed_loop, simulate_open_loop
+from hydraulic_ros.sim.reference import reference_closed_loop
+from hydraulic_ros.sim.thesis_runs import STEP_GAINS_1KHZ, step_reference
+
+
+def test_closed_loop_matches_radau_10s():
+    """Issue 2: 10 s closed loop, boundary-layer SMC, default parameters:
+    position RMS difference < 1 um, pressures < 1 kPa."""
+    p = load_parameters()
+    _, Y, U = reference_closed_loop(p, STEP_GAINS_1KHZ, step_reference(), 10.0)
+    r = simulate_closed_loop(p, STEP_GAINS_1KHZ, step_reference(), 10.0)
+    assert np.sqrt(np.mean((r["x_p_true"] - Y[:, 2]) ** 2)) < 1e-6
+    assert np.sqrt(np.mean((r["p1_true"] - Y[:, 4]) ** 2)) < 1e3
+    assert np.sqrt(np.mean((r["p2_true"] - Y[:, 5]) ** 2)) < 1e3
+    assert abs(r["x_p_true"][-1] - 0.07) < 1e-4  # and the step was actually tracked
+
+
+@pytest.mark.parametrize("sigma1", [1.64e3, 1e4, 1e5, 8e5])
+def test_stable_across_sigma1_range_open_loop(sigma1):
+    """Valve steps both ways at 1 ms: bounded, finite, and close to a 16x finer run."""
+    p = load_parameters().replace(sigma1=sigma1)
+    u = np.concatenate([np.full(800, 6.0), np.full(800, -6.0), np.zeros(400)])
+    coarse = simulate_open_loop(p, u, n_sub=1)
+    fine = simulate_open_loop(p, u, n_sub=16)
+    x = coarse["x_p_true"]
+    assert np.all(np.isfinite(coarse.state))
+    assert -0.001 < x.min() and x.max() < p["stroke"] + 0.001
+    assert np.abs(coarse["v_p_true"]).max() < 0.1  # no spurious velocity spikes
+    assert np.sqrt(np.mean((x - fine["x_p_true"]) ** 2)) < 2e-6
+
+
+def test_noise_is_seeded_and_quantised():
+    p = load_parameters()
+    u = np.full(500, 1.0)
+    s = SensorModel.typical(quant_x_p=1e-5)
+    a = simulate_open_loop(p, u, sensors=s, seed=3)
+    b = simulate_open_loop(p, u, sensors=s, seed=3)
+    c = simulate_open_loop(p, u, sensors=s, seed=4)
+    assert np.array_equal(a["x_p"], b["x_p"]) and not np.array_equal(a["x_p"], c["x_p"])
+    steps = np.round(a["x_p"] / 1e-5, 6)
+    assert np.allclose(steps, np.round(steps))
+    assert np.std(a["p1"] - a["p1_true"]) == pytest.approx(2e3, rel=0.15)
+
+
+def test_valve_delay_shifts_response():
+    p = load_parameters()
+    u = np.concatenate([np.zeros(100), np.full(200, 5.0)])
+    base = simulate_open_loop(p, u)
+    delayed = simulate_open_loop(p.replace(valve_delay=0.0105), u)
+    k = np.argmax(base["x_v_true"] > 2.5)
+    kd = np.argmax(delayed["x_v_true"] > 2.5)
+    assert kd - k in (10, 11)
