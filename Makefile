@@ -20,7 +20,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/hydraulic-demo --json --plots demo_output
+	$(BIN)/hydraulic-demo --json --plots demo_output --graph
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test

@@ -9,7 +9,7 @@ def test_lugre_steady_state_is_stribeck_map():
     lg = LuGre()
     sm = StribeckMap()
     for v in (-0.03, -0.005, 0.001, 0.0058, 0.02):
-        f = lg.force(np.full(4000, v), 1e-3)  # 4 s at constant velocity
+        f = lg.force(np.full(20000, v), 1e-3)  # 20 s at constant velocity (z relaxes at sigma0 |v|/g)
         assert f[-1] == pytest.approx(sm.steady_state(v), rel=1e-6)
         assert f[-1] == pytest.approx(lg.steady_state(v), rel=1e-6)
     # stiction at v -> 0+ is alpha0 + alpha1 = 273 N (table 5.1)
@@ -29,7 +29,7 @@ def test_lugre_presliding_is_a_spring():
 
 def test_dahl_and_classical():
     d = Dahl(sigma=4e4, coulomb=89.0)
-    f = d.force(np.full(3000, 0.01), 1e-3)
+    f = d.force(np.full(6000, 0.01), 1e-3)
     assert f[-1] == pytest.approx(89.0, rel=1e-6)
     assert d.steady_state(-0.01) == -89.0
     c = ClassicalStatic(stiction=273.0, coulomb=89.0, viscous=920.0)

@@ -94,7 +94,7 @@ def main_impl(argv=None) -> int:
             from .graph_demo import run_graph_demo
         except ImportError as exc:  # pragma: no cover - graph part not installed
             raise CliError(f"--graph needs the node graph: {exc}") from None
-        report["graph"] = run_graph_demo(out_dir=args.plots)
+        report["graph"] = {k: v for k, v in run_graph_demo(out_dir=args.plots).items() if not k.startswith("_")}
     if args.plots:
         from .plots import draw_demo_plots
 

@@ -17,7 +17,7 @@ N_REF = 8
 KIND_CONSTANT, KIND_STEP, KIND_SINE = 0.0, 1.0, 2.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference_eval(ref, t):
     """(x_d, x_d', x_d'', x_d''') at time t [m, m/s, m/s^2, m/s^3].
 

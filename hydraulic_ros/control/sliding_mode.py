@@ -94,7 +94,7 @@ class SlidingModeGains:
         return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
     """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``."""
     m = P[IDX_M]
@@ -143,7 +143,7 @@ def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out
     out[CO_E] = e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def proportional_law(cfg, P, x_p, xd, out):
     """Thesis' proportional baseline (section 5.4): u = Kp (x_d - x_p), saturated."""
     umax = P[IDX_UMAX]
@@ -158,7 +158,7 @@ def proportional_law(cfg, P, x_p, xd, out):
     out[CO_E] = e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def control_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
     """Dispatch on the controller kind (SMC or proportional)."""
     if cfg[CC_KIND] == KIND_PROPORTIONAL:

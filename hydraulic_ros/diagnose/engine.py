@@ -24,7 +24,7 @@ MIN_DURATION = 4.0  # s
 DETECT_GAIN = 0.15  # relative held-out NRMSE improvement of a channel needed to name an effect
 DETECT_BIC = 50.0  # held-out BIC improvement needed
 TIE = 0.15  # candidates within this fraction of the best improvement are a tie
-UNEXPLAINED_EXCESS = 400.0  # window MSE over noise variance that no replay floor reaches
+UNEXPLAINED_RATIO = np.array([100.0, 9.0, 9.0, 9.0])  # held-out MSE / noise variance (x_p, p1, p2, x_v) beyond the replay floor
 CORR_TIME = 0.02  # s, residual decorrelation time assumed for n_eff
 
 
@@ -154,6 +154,7 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
 
     base_art = SensorArtefacts()
     r_b, pr_b, mse_b, ll_b = held_out(params, base_art)
+    dg.base_mse = mse_b
     me_v = dg.me_val[:, SKIP:, :]
     u_val = np.asarray(rec.u)[dg.val_starts[:, None] + np.arange(SKIP, WINDOW)[None, :]]
     base_fit = _fit_dict(me_v, r_b)
@@ -219,14 +220,15 @@ def _verdict(cands, base_fit, mism, dg, ll_b, n_eff):
         return max(c["nrmse_gain"].values())
 
     good = [c for c in cands if strength(c) >= DETECT_GAIN and c["bic_gain"] >= DETECT_BIC]
-    significant = any(m["excess_over_noise"] > UNEXPLAINED_EXCESS for m in mism)
+    ratio = dg.base_mse / dg.sigma ** 2  # held-out baseline MSE over the noise variance, per channel
+    significant = bool(np.any(ratio > UNEXPLAINED_RATIO))
     if not good:
         if significant and mism:
             m = mism[0]
             return ({"effect": "unexplained", "params": {},
-                     "statement": f"the model misses the recording in {m['channel']} ({m['regime']}, "
-                                  f"{m['t_start']:.1f}-{m['t_end']:.1f} s, {m['excess_over_noise']:.0f}x the noise), "
-                                  "and no catalogue effect removes it on held-out data"}, None)
+                     "statement": f"the model misses the recording, most in {m['channel']} ({m['regime']}, "
+                                  f"{m['t_start']:.1f}-{m['t_end']:.1f} s, {m['excess_over_noise']:.0f}x the noise "
+                                  "variance), and no catalogue effect removes it on held-out data"}, None)
         return ({"effect": "none", "params": {},
                  "statement": "no mismatch beyond noise: no candidate improves the held-out fit of any channel by "
                               f"{DETECT_GAIN:.0%} or more"}, None)

@@ -21,14 +21,14 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stribeck_g(v, alpha0, alpha1, v_s):
     """Stribeck function g(v) = alpha0 + alpha1 exp(-(v/v_s)^2), eq. 4.16 / 5.6 [N]."""
     r = v / v_s
     return alpha0 + alpha1 * np.exp(-r * r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stribeck_map(v, alpha0, alpha1, alpha2, v_s):
     """Steady-state LuGre friction eq. 5.12: g(v) sgn(v) + alpha2 v [N] (0 at v = 0)."""
     s = 0.0
@@ -39,7 +39,7 @@ def stribeck_map(v, alpha0, alpha1, alpha2, v_s):
     return stribeck_g(v, alpha0, alpha1, v_s) * s + alpha2 * v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lugre_z_step(z, v, dt, sigma0, g):
     """Advance the bristle state z over dt with v held (eq. 5.5), exactly:
     z' = v - a z with a = sigma0 |v| / g, so z(dt) = z_ss + (z - z_ss) e^{-a dt}."""
@@ -50,7 +50,7 @@ def lugre_z_step(z, v, dt, sigma0, g):
     return z_ss + (z - z_ss) * np.exp(-a * dt)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lugre_force(z, v, sigma0, sigma1, alpha2, g):
     """LuGre force eq. 5.7: sigma0 z + sigma1 z' + alpha2 v, with z' from eq. 5.5.
     Returns (force [N], z' [m/s])."""
@@ -58,7 +58,7 @@ def lugre_force(z, v, sigma0, sigma1, alpha2, g):
     return sigma0 * z + sigma1 * zdot + alpha2 * v, zdot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lugre_history(v, dt, z0, alpha0, alpha1, alpha2, v_s, sigma0, sigma1):
     n = v.shape[0]
     f = np.empty(n)
@@ -72,7 +72,7 @@ def _lugre_history(v, dt, z0, alpha0, alpha1, alpha2, v_s, sigma0, sigma1):
     return f, zs
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dahl_history(v, dt, z0, sigma, coulomb):
     n = v.shape[0]
     f = np.empty(n)

@@ -32,20 +32,20 @@ STATE_NAMES = ("x_v", "x_v_dot", "x_p", "v_p", "p1", "p2", "z")
 P_ATM = 101325.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def orifice_root(d, dP0):
     """r(d) = d/(d^2+dP0^2)^(1/4) ~ sign(d) sqrt(|d|) (plant-model.md)."""
     return d / np.sqrt(np.sqrt(d * d + dP0 * dP0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def orifice_root_slope(d, dP0):
     """dr/dd = (d^2/2 + dP0^2) / (d^2 + dP0^2)^(5/4)."""
     s = d * d + dP0 * dP0
     return (0.5 * d * d + dP0 * dP0) / (s * np.sqrt(np.sqrt(s)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def effective_opening(xv, width):
     """Spool opening past the overlap (deadband extension): (x_e, dx_e/dx_v)."""
     if width <= 0.0:
@@ -57,7 +57,7 @@ def effective_opening(xv, width):
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def valve_flows(xv, p1, p2, P):
     """Orifice flows (q1 into chamber 1, q2 out of chamber 2), eq. 3.17/3.18 corrected.
 
@@ -89,7 +89,7 @@ def valve_flows(xv, p1, p2, P):
     return q1, q2, cv * r1 * dxe, cv * r2 * dxe, dq1dp1, dq2dp2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def chamber_volumes(xp, P):
     """V1 = Vd1 + A1 x_p, V2 = Vd2 + A2 (L - x_p), eq. 3.22/3.23 (floored at 1e-3 Vd)."""
     v1 = P[IDX_VD1] + P[IDX_AREA1] * xp
@@ -99,7 +99,7 @@ def chamber_volumes(xp, P):
     return v1, v2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def effective_bulk_modulus(p, P):
     """beta, lowered by entrained air (extension): 1/beta_e = 1/beta + a/(p + p_atm).
     Returns (beta_e, dbeta_e/dp)."""
@@ -113,14 +113,14 @@ def effective_bulk_modulus(p, P):
     return be, be * be * air / (pa * pa)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_scale(xp, t, P):
     """Scale of alpha0, alpha1 (extensions: along the stroke, over run time); 1 in the reference."""
     sc = 1.0 + P[IDX_FPOS] * (xp - 0.5 * P[IDX_L]) + P[IDX_FDRIFT] * t
     return max(sc, 0.05)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stop_force(xp, vp, P):
     """End-stop force and its slopes (dF/dx, dF/dv)."""
     if xp < 0.0:
@@ -130,7 +130,7 @@ def stop_force(xp, vp, P):
     return 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_force(vp, z, xp, t, P):
     """LuGre force eq. 5.7 with z' of eq. 5.5: (F_f, z', g)."""
     sc = friction_scale(xp, t, P)
@@ -139,7 +139,7 @@ def friction_force(vp, z, xp, t, P):
     return P[IDX_S0] * z + P[IDX_S1] * zd + P[IDX_A2F] * vp, zd, g
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_rhs(t, y, u, P, dydt):
     """dy/dt of the reference plant for valve command ``u`` [V] (written into ``dydt``)."""
     tau = P[IDX_TAU]
@@ -171,7 +171,7 @@ def plant_rhs(t, y, u, P, dydt):
     dydt[Z] = zd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_jacobian(t, y, u, P, J):
     """Analytic Jacobian d(dy/dt)/dy (written into the 7x7 ``J``)."""
     for i in range(7):
@@ -225,6 +225,85 @@ def plant_jacobian(t, y, u, P, J):
     be2, dbe2 = effective_bulk_modulus(p2, P)
     n1 = q1 - a1 * vp - ql
     n2 = a2 * vp - q2 + ql
+    J[P1, XV] = be1 / v1 * dq1dxv
+    J[P1, XP] = -be1 * a1 / (v1 * v1) * n1
+    J[P1, VP] = -be1 * a1 / v1
+    J[P1, P1] = dbe1 * n1 / v1 + be1 / v1 * (dq1dp1 - c)
+    J[P1, P2] = be1 / v1 * c
+    J[P2, XV] = -be2 / v2 * dq2dxv
+    J[P2, XP] = be2 * a2 / (v2 * v2) * n2
+    J[P2, VP] = be2 * a2 / v2
+    J[P2, P2] = dbe2 * n2 / v2 + be2 / v2 * (-dq2dp2 - c)
+    J[P2, P1] = be2 / v2 * c
+
+
+@njit(cache=True, error_model="numpy")
+def plant_rhs_jacobian(t, y, u, P, dydt, J):
+    """:func:`plant_rhs` and :func:`plant_jacobian` at the same point, sharing
+    the flow and friction evaluations (one call per Rosenbrock step)."""
+    for i in range(7):
+        for j in range(7):
+            J[i, j] = 0.0
+    tau = P[IDX_TAU]
+    taud = P[IDX_TAUD]
+    umax = P[IDX_UMAX]
+    us = min(max(u, -umax), umax)
+    xv = y[XV]
+    xvd = y[XVD]
+    xp = y[XP]
+    vp = y[VP]
+    p1 = y[P1]
+    p2 = y[P2]
+    z = y[Z]
+    a1 = P[IDX_AREA1]
+    a2 = P[IDX_AREA2]
+    m = P[IDX_M]
+    s0 = P[IDX_S0]
+    s1 = P[IDX_S1]
+    c = P[IDX_LEAK]
+    dydt[XV] = xvd
+    dydt[XVD] = (us - xv - (tau + taud) * xvd) / (tau * taud)
+    J[XV, XVD] = 1.0
+    J[XVD, XV] = -1.0 / (tau * taud)
+    J[XVD, XVD] = -(tau + taud) / (tau * taud)
+    J[XP, VP] = 1.0
+    dydt[XP] = vp
+    # friction (eq. 5.5-5.7)
+    sc = friction_scale(xp, t, P)
+    a0s = P[IDX_A0] * sc
+    a1s = P[IDX_A1F] * sc
+    vs = P[IDX_VS]
+    e = np.exp(-(vp / vs) ** 2)
+    g = a0s + a1s * e
+    gp = a1s * e * (-2.0 * vp / (vs * vs))
+    av = abs(vp)
+    sv = 1.0 if vp > 0.0 else (-1.0 if vp < 0.0 else 0.0)
+    zd = vp - s0 * av * z / g
+    ff = s0 * z + s1 * zd + P[IDX_A2F] * vp
+    dzd_dz = -s0 * av / g
+    dzd_dv = 1.0 - s0 * z * (sv * g - av * gp) / (g * g)
+    dff_dz = s0 + s1 * dzd_dz
+    dff_dv = s1 * dzd_dv + P[IDX_A2F]
+    fs, dfs_dx, dfs_dv = stop_force(xp, vp, P)
+    dydt[VP] = (p1 * a1 - p2 * a2 - m * P[IDX_G] - ff + fs) / m
+    dydt[Z] = zd
+    J[VP, XP] = dfs_dx / m
+    J[VP, VP] = (-dff_dv + dfs_dv) / m
+    J[VP, P1] = a1 / m
+    J[VP, P2] = -a2 / m
+    J[VP, Z] = -dff_dz / m
+    J[Z, VP] = dzd_dv
+    J[Z, Z] = dzd_dz
+    # chambers (eq. 3.20-3.23)
+    q1, q2, dq1dxv, dq2dxv, dq1dp1, dq2dp2 = valve_flows(xv, p1, p2, P)
+    v1, v2 = chamber_volumes(xp, P)
+    ql = c * (p1 - p2)
+    be1, dbe1 = effective_bulk_modulus(p1, P)
+    be2, dbe2 = effective_bulk_modulus(p2, P)
+    n1 = q1 - a1 * vp - ql
+    n2 = a2 * vp - q2 + ql
+    dydt[P1] = be1 / v1 * n1
+    dydt[P2] = be2 / v2 * n2
     J[P1, XV] = be1 / v1 * dq1dxv
     J[P1, XP] = -be1 * a1 / (v1 * v1) * n1
     J[P1, VP] = -be1 * a1 / v1

@@ -28,7 +28,7 @@ CONTROLLER_CONFIG_NAME = "smc_controller.yaml"
 GAIN_NAMES = ("lambda1", "lambda2", "eta", "eps", "switching_law", "uncertainty_bound")
 ESTIMATOR_NAMES = ("velocity_estimator", "observer_bandwidth", "velocity_filter_time_constant")
 # used when config/smc_controller.yaml cannot be found (installed without share/)
-_FALLBACK = {"lambda1": 8.0, "lambda2": 32.0, "eta": 1000.0, "eps": 1.0, "switching_law": "sat",
+_FALLBACK = {"lambda1": 8.0, "lambda2": 32.0, "eta": 1.0e4, "eps": 1.0, "switching_law": "sat",
              "uncertainty_bound": 0.0, "control_rate": 1000.0, "velocity_estimator": "observer",
              "observer_bandwidth": 100.0, "velocity_filter_time_constant": 0.4, "stale_timeout_periods": 10}
 

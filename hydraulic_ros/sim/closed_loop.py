@@ -72,21 +72,21 @@ class SensorModel:
                          self.offset_p2], dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quantise(v, q):
     if q > 0.0:
         return q * np.floor(v / q + 0.5)
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _noise(std):
     if std > 0.0:
         return std * np.random.standard_normal()
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _measure(y, sc, lag_state, dt, meas):
     """Measured (x_p, p1, p2, x_v) of the true state y; lag_state[0] carries the position lag."""
     xp = y[XP]
@@ -100,7 +100,7 @@ def _measure(y, sc, lag_state, dt, meas):
     meas[3] = _quantise(y[XV] + _noise(sc[SC_STD_XV]), sc[SC_Q_XV])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
     """Advance over [t, t+dt] applying the command delayed by P[IDX_VDELAY] (u_hist[j] = u at step j)."""
     d = P[IDX_VDELAY]
@@ -122,7 +122,7 @@ def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
         advance(t, y, u_new, dt, n_sub, P, work, J, piv)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_sub, sc, seed, log):
     """Closed-loop run; fills ``log`` (n_steps, N_LOG)."""
     if seed >= 0:
@@ -166,7 +166,7 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_
         _advance_delayed(t, y, u_hist, k, dt, n_sub, P_plant, work, J, piv)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def open_loop_kernel(P_plant, u_seq, y0, dt, n_sub, sc, seed, log):
     """Open-loop run with the command sequence u_seq (one value per step)."""
     if seed >= 0:

@@ -17,12 +17,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model.plant import N_STATE, plant_jacobian, plant_rhs
+from ..model.plant import N_STATE, plant_jacobian, plant_rhs, plant_rhs_jacobian
 
 GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_factor_inplace(A, piv):
     """LU with partial pivoting of a small dense matrix, in place."""
     n = A.shape[0]
@@ -48,7 +48,7 @@ def lu_factor_inplace(A, piv):
                     A[i, j] -= f * A[k, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_solve_inplace(LU, piv, b):
     n = LU.shape[0]
     for k in range(n):
@@ -73,10 +73,10 @@ def lu_solve_inplace(LU, piv, b):
 # (x_v V, x_v' V/s, x_p m, v_p m/s, p1 Pa, p2 Pa, z m) and a relative one
 ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-8])
 RTOL = 1e-4
-MIN_SUBSTEP_FRACTION = 1.0 / 64.0
+MIN_SUBSTEP_FRACTION = 1.0 / 16.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
     """One ROS2 step of size h from (t, y) with u held; the result goes to work[2].
 
@@ -87,14 +87,13 @@ def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
     k2 = work[1]
     ynew = work[2]
     ytmp = work[3]
-    plant_jacobian(t, y, u, P, J)
+    plant_rhs_jacobian(t, y, u, P, k1, J)
     gh = GAMMA * h
     for i in range(n):
         for j in range(n):
             J[i, j] = -gh * J[i, j]
         J[i, i] += 1.0
     lu_factor_inplace(J, piv)
-    plant_rhs(t, y, u, P, k1)
     lu_solve_inplace(J, piv, k1)
     for i in range(n):
         ytmp[i] = y[i] + h * k1[i]
@@ -113,7 +112,7 @@ def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
 SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton_stage(t, ybase, gh, u, P, Y, f, J, piv, atol):
     """Solve Y = ybase + gh f(t, Y) by Newton's method with the Jacobian
     re-evaluated every iteration (semi-smooth Newton: the friction's |v| kink
@@ -139,7 +138,7 @@ def newton_stage(t, ybase, gh, u, P, Y, f, J, piv, atol):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sdirk2_step(t, y, u, h, P, work, J, piv, atol):
     """One step of the L-stable, stiffly accurate 2-stage SDIRK of order 2
     (Alexander 1977) with Newton stages; result in work[2]. Returns success."""
@@ -161,17 +160,17 @@ def sdirk2_step(t, y, u, h, P, work, J, piv, atol):
     return newton_stage(t + h, ybase, g * h, u, P, y2, work[4], J, piv, atol)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(t, y, u, dt, n_sub, P, work, J, piv):
     """Advance y from t over dt with u held (in place).
 
     Substeps of dt/n_sub by ROS2. A substep whose embedded error estimate
-    exceeds the tolerance (where the velocity reverses, the friction's slope
-    jumps by up to 2 sigma1 and a linearly implicit step overshoots) is redone
-    by the Newton-iterated SDIRK2 at the same size; only if that fails to
-    converge, backward Euler (Newton) is tried, then the substep is halved
-(down to dt/n_sub/64). Returns the number
-    of substeps taken."""
+    exceeds the tolerance (where the velocity reverses the friction's slope
+    jumps by up to 2 sigma1 and a linearly implicit step overshoots) is retried
+    at a quarter of its size, down to dt/n_sub/16. At that size a still-failing
+    substep is redone by the Newton-iterated SDIRK2 (semi-smooth Newton crosses
+    the kink), then backward Euler. The step grows back once the error is
+    small. Returns the number of substeps taken."""
     h_nom = dt / n_sub
     h_min = h_nom * MIN_SUBSTEP_FRACTION
     h = h_nom
@@ -182,6 +181,9 @@ def advance(t, y, u, dt, n_sub, P, work, J, piv):
             h = dt - tt
         err = ros2_step(t + tt, y, u, h, P, work, J, piv, ATOL, RTOL)
         if err > 1.0 or not np.isfinite(err):
+            if h > h_min * 1.0001:
+                h = max(h * 0.25, h_min)
+                continue
             ok = sdirk2_step(t + tt, y, u, h, P, work, J, piv, ATOL)
             if not ok:
                 # backward Euler (Newton): no intermediate stage that can sit
@@ -190,9 +192,6 @@ def advance(t, y, u, dt, n_sub, P, work, J, piv):
                 for i in range(N_STATE):
                     work[2, i] = y[i]
                 ok = newton_stage(t + tt + h, y, h, u, P, work[2], work[3], J, piv, ATOL)
-            if not ok and h > h_min * 1.0001:
-                h = max(h * 0.5, h_min)
-                continue
             if not ok:
                 for i in range(N_STATE):
                     work[2, i] = y[i]  # keep the last good state rather than a diverged one
@@ -200,7 +199,7 @@ def advance(t, y, u, dt, n_sub, P, work, J, piv):
             y[i] = work[2, i]
         tt += h
         steps += 1
-        if h < h_nom:
+        if err < 0.1 and h < h_nom:
             h = min(2.0 * h, h_nom)
     return steps
 

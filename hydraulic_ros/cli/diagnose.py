@@ -1,0 +1,102 @@
+"""``hydraulic-diagnose``: locate model-recording mismatch, name the missing physics, fit it.
+
+    hydraulic-diagnose RECORDING [--params PARAMS.yaml] --out DIR [--effects a,b]
+    hydraulic-diagnose --bode FILE [--valve-model first-order|second-order] [--params P] --out DIR
+
+Writes DIR/report.json, DIR/summary.md and PNG plots; progress on stderr.
+Exit 0 whenever the diagnosis ran (any verdict); bad input: one line on
+stderr, exit 2, nothing written.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+
+PROG = "hydraulic-diagnose"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message.splitlines()[0] if message else 'bad arguments'}\n")
+
+
+def _parser():
+    p = _Parser(prog=PROG, description="Model-discrepancy diagnosis of a recording or of valve Bode data.")
+    p.add_argument("recording", nargs="?", help="recording CSV or rosbag2 folder")
+    p.add_argument("--bode", help="Bode CSV (f_hz, amplitude_ratio, phase_deg) of the valve")
+    p.add_argument("--valve-model", choices=("first-order", "second-order"), default=None,
+                   help="valve model for --bode (default: the configuration's two-lag second-order model)")
+    p.add_argument("--params", help="parameter file (default: the project's configuration)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--effects", help="comma-separated subset of the catalogue (default: all shipped effects)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return p
+
+
+def _fail(msg: str) -> int:
+    print(f"{PROG}: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit code."""
+    args = _parser().parse_args(argv)
+    from ..model.parameters import ParameterError, load_parameters
+    from ..recording import RecordingError, read_bode, read_recording
+    if (args.recording is None) == (args.bode is None):
+        return _fail("give either a RECORDING or --bode FILE")
+    try:
+        params = load_parameters(args.params)
+    except (ParameterError, OSError) as e:
+        return _fail(str(e).splitlines()[0])
+    names = None
+    if args.effects:
+        from ..diagnose import effects as eff
+        names = [n.strip() for n in args.effects.split(",") if n.strip()]
+        bad = [n for n in names if n not in eff.ALL]
+        if bad:
+            return _fail(f"unknown effect '{bad[0]}'; known: {', '.join(eff.ALL)}")
+    say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        return _fail(f"--out {args.out} exists and is not a folder")
+    from ..diagnose.report import plot_time, write_report
+    if args.bode:
+        from ..diagnose.bode import diagnose_bode, plot_bode
+        try:
+            bd = read_bode(args.bode)
+        except (RecordingError, OSError) as e:
+            return _fail(str(e).splitlines()[0])
+        vm = args.valve_model or "second-order"
+        rep = diagnose_bode(bd, params, vm, log=say)
+        plot, plotter = {"bd": bd, "params": params}, (None if args.no_plots else plot_bode)
+    else:
+        from ..diagnose.engine import MIN_DURATION, diagnose
+        try:
+            rec = read_recording(args.recording, min_duration_s=MIN_DURATION)
+        except (RecordingError, OSError) as e:
+            return _fail(str(e).splitlines()[0])
+        try:
+            rep, plot = diagnose(rec, params, names, log=say)
+        except ValueError as e:
+            return _fail(str(e).splitlines()[0])
+        plotter = None if args.no_plots else plot_time
+    # write into a temporary folder, then move: nothing half-written on failure
+    parent = os.path.dirname(os.path.abspath(args.out))
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".diagnose-", dir=parent)
+    try:
+        write_report(tmp, rep, plot, plotter)
+        os.makedirs(args.out, exist_ok=True)
+        for f in os.listdir(tmp):
+            shutil.move(os.path.join(tmp, f), os.path.join(args.out, f))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    say(f"{PROG}: wrote {args.out}/report.json, summary.md and plots; verdict {rep['verdict']['effect']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
