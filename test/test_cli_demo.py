@@ -18,6 +18,18 @@ def test_unknown_option_one_line():
     assert len(r.stderr.strip().splitlines()) == 1 and "--bogus" in r.stderr
 
 
+@pytest.mark.parametrize("args,fragment", [
+    (["--step", "0"], "--step must be > 0"),
+    (["--duration", "-1"], "--duration must be > 0"),
+    (["--start", "0.15"], "outside the stroke"),
+    (["--start", "-0.01"], "outside the stroke"),
+])
+def test_bad_setpoints_one_line(args, fragment):
+    r = _run("hydraulic_ros.cli.demo", *args, "--no-robustness")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and fragment in r.stderr
+
+
 def test_bad_params_file(tmp_path):
     f = tmp_path / "p.yaml"
     from hydraulic_ros.model.parameters import default_config_path

@@ -30,7 +30,7 @@ def test_full_run_writes_report(tmp_path, rec, capsys):
     for k in ("validation", "baseline", "mismatch", "candidates", "verdict", "improved"):
         assert k in rep
     assert rep["verdict"]["effect"] == "valve_transport_delay"
-    assert {c["effect"] for c in rep["candidates"]} == {"valve_transport_delay", "sensor_lag", "internal_leakage"}
+    assert {c["effect"] for c in rep["candidates"]} == {"valve_transport_delay", "internal_leakage"}
     assert (out / "summary.md").is_file() and (out / "residuals.png").is_file() and (out / "heldout.png").is_file()
     assert "diagnose:" in capsys.readouterr().err
 

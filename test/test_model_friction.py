@@ -9,7 +9,7 @@ def test_lugre_steady_state_is_stribeck_map():
     lg = LuGre()
     sm = StribeckMap()
     for v in (-0.03, -0.005, 0.001, 0.0058, 0.02):
-        f = lg.force(np.full(20000, v), 1e-3)  # 20 s at constant velocity (z relaxes at sigma0 |v|/g)
+        f = lg.force(np.full(4000, v), 0.05)  # 200 s at constant velocity (z relaxes at sigma0 |v|/g; exact update)
         assert f[-1] == pytest.approx(sm.steady_state(v), rel=1e-6)
         assert f[-1] == pytest.approx(lg.steady_state(v), rel=1e-6)
     # stiction at v -> 0+ is alpha0 + alpha1 = 273 N (table 5.1)

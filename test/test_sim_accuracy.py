@@ -57,19 +57,15 @@ def test_valve_delay_shifts_response():
     assert kd - k in (10, 11)
 
 
-def test_fused_rhs_jacobian_matches_separate_and_finite_differences():
-    from hydraulic_ros.model.plant import plant_jacobian, plant_rhs, plant_rhs_jacobian, rest_state
+def test_analytic_jacobian_matches_finite_differences():
+    from hydraulic_ros.model.plant import plant_jacobian, plant_rhs, rest_state
 
     p = load_parameters().replace(leakage_coefficient=1e-12, air_fraction=0.02)
     P = p.to_array()
     y = rest_state(p, 0.05)
     y[0], y[1], y[3], y[6] = 3.0, 50.0, 0.004, 1e-3
-    f1, f2 = np.empty(7), np.empty(7)
-    J1, J2 = np.empty((7, 7)), np.empty((7, 7))
-    plant_rhs(0.0, y, 4.0, P, f1)
+    J1 = np.empty((7, 7))
     plant_jacobian(0.0, y, 4.0, P, J1)
-    plant_rhs_jacobian(0.0, y, 4.0, P, f2, J2)
-    assert np.array_equal(f1, f2) and np.array_equal(J1, J2)
     scale = np.array([1e-3, 1e-1, 1e-7, 1e-7, 1.0, 1.0, 1e-8])
     for j in range(7):
         yp, ym = y.copy(), y.copy()

@@ -13,7 +13,7 @@ import sys
 
 from ..model.parameters import load_parameters
 from ..sim import thesis_runs as tr
-from .common import CliError, OneLineParser, print_json, run_cli
+from .common import CliError, OneLineParser, positive_float, print_json, run_cli
 
 
 def _progress(msg: str) -> None:
@@ -24,13 +24,14 @@ def _gains_dict(g) -> dict:
     return {"lambda1": g.lambda1, "lambda2": g.lambda2, "eta": g.eta, "eps": g.eps, "switching_law": g.switching_law}
 
 
-def build_report(params, with_robustness: bool = True) -> tuple[dict, dict]:
+def build_report(params, with_robustness: bool = True, start: float = tr.STEP_START, step: float = tr.STEP_SIZE,
+                 duration: float = 5.0) -> tuple[dict, dict]:
     runs = {}
     _progress("thesis gains at 1 kHz (eta 1e4, eps 0.1): step")
-    r_thesis, m_thesis = tr.run_step(params, tr.THESIS_STEP_GAINS)
+    r_thesis, m_thesis = tr.run_step(params, tr.THESIS_STEP_GAINS, duration, start=start, size=step)
     chat_thesis = tr.chattering(params, tr.THESIS_STEP_GAINS)
     _progress("1 kHz gains: step, sine, chattering")
-    r_step, m_step = tr.run_step(params, tr.STEP_GAINS_1KHZ)
+    r_step, m_step = tr.run_step(params, tr.STEP_GAINS_1KHZ, duration, start=start, size=step)
     r_sine, m_sine = tr.run_sine(params, tr.SINE_GAINS_1KHZ)
     _, m_sine_thesis = tr.run_sine(params, tr.THESIS_SINE_GAINS)
     chat = tr.chattering(params, tr.STEP_GAINS_1KHZ)
@@ -83,11 +84,18 @@ def main_impl(argv=None) -> int:
     ap.add_argument("--params", metavar="FILE", help="plant parameter file (ROS params-file layout)")
     ap.add_argument("--graph", action="store_true", help="also run the step and sine over the ROS 2 node graph")
     ap.add_argument("--no-robustness", action="store_true", help="skip the 16-run robustness table")
+    ap.add_argument("--start", type=float, default=tr.STEP_START, help="step start position [m] (default 0.05)")
+    ap.add_argument("--step", type=positive_float("--step"), default=tr.STEP_SIZE, help="step size [m] (default 0.02)")
+    ap.add_argument("--duration", type=positive_float("--duration"), default=5.0, help="step run length [s] (default 5)")
     args = ap.parse_args(argv)
     if args.plots and os.path.exists(args.plots) and not os.path.isdir(args.plots):
         raise CliError(f"--plots {args.plots} exists and is not a directory")
     params = load_parameters(args.params)
-    report, runs = build_report(params, with_robustness=not args.no_robustness)
+    for name, x in (("--start", args.start), ("step target --start + --step", args.start + args.step)):
+        if not (0.0 <= x <= params["stroke"]):
+            raise CliError(f"{name} = {x:g} m is outside the stroke; allowed: 0 .. {params['stroke']:g} m")
+    report, runs = build_report(params, with_robustness=not args.no_robustness, start=args.start, step=args.step,
+                                duration=args.duration)
     if args.graph:
         _progress("node graph: plant_sim (lockstep), friction_estimator, smc_controller over DDS")
         try:

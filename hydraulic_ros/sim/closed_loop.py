@@ -123,6 +123,17 @@ def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
 
 
 @njit(cache=True, error_model="numpy")
+def _log_sample(row, t, y, meas, u):
+    """Time, true state, measurements and command into a log row (LOG_COLUMNS 0-12)."""
+    row[0] = t
+    for i in range(N_STATE):
+        row[1 + i] = y[i]
+    for i in range(4):
+        row[8 + i] = meas[i]
+    row[12] = u
+
+
+@njit(cache=True, error_model="numpy")
 def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_sub, sc, seed, log):
     """Closed-loop run; fills ``log`` (n_steps, N_LOG)."""
     if seed >= 0:
@@ -146,14 +157,7 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_
         u = out[CO_U]
         u_hist[k] = u
         row = log[k]
-        row[0] = t
-        for i in range(N_STATE):
-            row[1 + i] = y[i]
-        row[8] = meas[0]
-        row[9] = meas[1]
-        row[10] = meas[2]
-        row[11] = meas[3]
-        row[12] = u
+        _log_sample(row, t, y, meas, u)
         row[13] = out[CO_U_LIN]
         row[14] = out[CO_U_ROB]
         row[15] = out[CO_S]
@@ -181,17 +185,7 @@ def open_loop_kernel(P_plant, u_seq, y0, dt, n_sub, sc, seed, log):
     for k in range(n_steps):
         t = k * dt
         _measure(y, sc, lag, dt, meas)
-        row = log[k]
-        for i in range(N_LOG):
-            row[i] = 0.0
-        row[0] = t
-        for i in range(N_STATE):
-            row[1 + i] = y[i]
-        row[8] = meas[0]
-        row[9] = meas[1]
-        row[10] = meas[2]
-        row[11] = meas[3]
-        row[12] = u_seq[k]
+        _log_sample(log[k], t, y, meas, u_seq[k])
         _advance_delayed(t, y, u_seq, k, dt, n_sub, P_plant, work, J, piv)
 
 

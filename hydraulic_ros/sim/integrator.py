@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model.plant import N_STATE, plant_jacobian, plant_rhs, plant_rhs_jacobian
+from ..model.plant import N_STATE, plant_jacobian, plant_rhs
 
 GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
 
@@ -87,7 +87,8 @@ def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
     k2 = work[1]
     ynew = work[2]
     ytmp = work[3]
-    plant_rhs_jacobian(t, y, u, P, k1, J)
+    plant_jacobian(t, y, u, P, J)
+    plant_rhs(t, y, u, P, k1)
     gh = GAMMA * h
     for i in range(n):
         for j in range(n):

@@ -34,14 +34,15 @@ ROBUSTNESS_SIGMA1 = (1.64e3, 1.0e4, 1.0e5, 8.0e5)
 ROBUSTNESS_STICTION_SCALE = (0.75, 1.25)
 
 
-def step_reference() -> Step:
-    return Step(start=STEP_START, amplitude=STEP_SIZE)
+def step_reference(start: float = STEP_START, size: float = STEP_SIZE) -> Step:
+    return Step(start=start, amplitude=size)
 
 
-def run_step(params, gains, duration: float = 5.0, sensors=None, seed: int = 1, model_params=None):
-    r = simulate_closed_loop(params, gains, step_reference(), duration, model_params=model_params,
+def run_step(params, gains, duration: float = 5.0, sensors=None, seed: int = 1, model_params=None,
+             start: float = STEP_START, size: float = STEP_SIZE):
+    r = simulate_closed_loop(params, gains, step_reference(start, size), duration, model_params=model_params,
                              sensors=sensors, seed=seed)
-    m = step_metrics(r.t, r["x_p_true"], STEP_START + STEP_SIZE, STEP_SIZE, x_ref=r["x_ref"])
+    m = step_metrics(r.t, r["x_p_true"], start + size, size, x_ref=r["x_ref"])
     m["tv_u_per_s"] = total_variation_per_second(r.t, r["u"])
     return r, m
 

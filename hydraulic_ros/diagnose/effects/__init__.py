@@ -3,9 +3,9 @@
 Sensor artefacts come first: the diagnosis checks them before plant physics."""
 from importlib import import_module
 
-SHIPPED = ("valve_transport_delay", "sensor_lag", "internal_leakage")
+SHIPPED = ("valve_transport_delay", "internal_leakage")
 # modules written but not yet proven by a concealed-case test: not in the default catalogue
-EXPERIMENTAL = ("pressure_sensor_offset", "payload_mass", "valve_deadband", "valve_asymmetry", "supply_pressure_drop",
+EXPERIMENTAL = ("sensor_lag", "pressure_sensor_offset", "payload_mass", "valve_deadband", "valve_asymmetry", "supply_pressure_drop",
                 "position_dependent_friction", "friction_drift", "entrained_air")
 ALL = SHIPPED + EXPERIMENTAL
 
