@@ -36,3 +36,21 @@ def test_bulk_modulus_cli(sines, tmp_path, capsys):
     assert "Savitzky-Golay" in capsys.readouterr().out
     q = load_parameters(str(out / "bulk-modulus.yaml"))
     assert q["beta"] == pytest.approx(p["beta"], rel=0.05) and q["Cv"] == pytest.approx(p["Cv"], rel=0.05)
+
+
+def test_bulk_modulus_from_rosbag2(sines, tmp_path, capsys):
+    """The same experiment from rosbag2 recordings of the graph's topics (rosbags, no ROS)."""
+    from hydraulic_ros.recording import write_rosbag
+
+    p, recs = sines
+    bags = []
+    for i, rec in enumerate(recs):
+        d = tmp_path / f"bag{i}"
+        write_rosbag(rec, str(d))
+        bags.append(str(d))
+    out = tmp_path / "out"
+    assert main(["bulk-modulus", *bags, "--out", str(out), "--json"]) == 0
+    import json
+
+    est = json.loads(capsys.readouterr().out)
+    assert est["beta"] == pytest.approx(p["beta"], rel=0.05) and est["Cv"] == pytest.approx(p["Cv"], rel=0.05)

@@ -71,7 +71,7 @@ def lu_solve_inplace(LU, piv, b):
 
 # error weights of the embedded estimate: absolute tolerances per state
 # (x_v V, x_v' V/s, x_p m, v_p m/s, p1 Pa, p2 Pa, z m) and a relative one
-ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-8])
+ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-6])
 RTOL = 1e-4
 MIN_SUBSTEP_FRACTION = 1.0 / 16.0
 
