@@ -76,3 +76,27 @@ def test_analytic_jacobian_matches_finite_differences():
         plant_rhs(0.0, ym, 4.0, P, fm)
         fd = (fp - fm) / (2 * scale[j])
         assert np.allclose(J1[:, j], fd, rtol=1e-4, atol=1e-6 * np.abs(J1).max()), j
+
+
+def test_structured_solve_matches_dense_lu():
+    """The sparsity-exploiting solve of I - gamma h J equals a dense solve."""
+    from hydraulic_ros.model.plant import plant_jacobian, rest_state
+    from hydraulic_ros.sim.integrator import GAMMA, structured_factor, structured_solve
+
+    rng = np.random.default_rng(1)
+    for sigma1 in (1.64e3, 8e5):
+        p = load_parameters().replace(sigma1=sigma1)
+        P = p.to_array()
+        for _ in range(20):
+            y = rest_state(p, rng.uniform(0.0, p["stroke"]))
+            y[0], y[1], y[3], y[6] = rng.uniform(-10, 10), rng.uniform(-1e3, 1e3), rng.uniform(-0.05, 0.05), rng.uniform(-7e-3, 7e-3)
+            y[4], y[5] = rng.uniform(0, p["supply_pressure"], 2)
+            J = np.empty((7, 7))
+            plant_jacobian(0.0, y, 3.0, P, J)
+            M = np.eye(7) - GAMMA * 1e-3 * J
+            b = rng.normal(size=7)
+            W = np.zeros((7, 7))
+            k = b.copy()
+            structured_factor(M, W)
+            structured_solve(M, W, k)
+            assert np.allclose(k, np.linalg.solve(M, b), rtol=1e-9, atol=1e-12)

@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit, prange
 from scipy.signal import lfilter, savgol_filter
 
-from ..model.parameters import IDX_VDELAY
+from ..model.friction import lugre_z_step, stribeck_g
+from ..model.parameters import IDX_A0, IDX_A1F, IDX_S0, IDX_VDELAY, IDX_VS
 from ..model.plant import N_STATE, friction_scale
 from ..sim.integrator import advance
 
@@ -85,8 +86,35 @@ class Smoothed:
         self.p2 = savgol_filter(rec.p2, 15, 2)
 
 
-def start_states(sm: Smoothed, params, starts, art: SensorArtefacts) -> np.ndarray:
-    """Estimated true state (x_v, x_v', x_p, v_p, p1, p2, z) at each window start."""
+@njit(cache=True)
+def bristle_history(v, xp, dt, P, z0):
+    """LuGre bristle state z along the measured motion: z' = v - sigma0 |v| z / g(v), integrated exactly
+    per sample from ``z0`` (the quasi-static value at the first sample). The initial error decays over a
+    few millimetres of travel; while the piston sticks z follows the micro-displacement."""
+    n = v.shape[0]
+    z = np.empty(n)
+    z[0] = z0
+    for k in range(n - 1):
+        sc = friction_scale(xp[k], k * dt, P)
+        g = stribeck_g(v[k], P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
+        z[k + 1] = lugre_z_step(z[k], v[k], dt, P[IDX_S0], g)
+    return z
+
+
+def _quasi_static_z(sm, params, s, y, P):
+    m = params["mass"]
+    v = y[:, 3]
+    force = (y[:, 4] * params.area_1 - y[:, 5] * params.area_2 - m * params["gravity"] - m * sm.a_p[s]
+             - params["alpha2"] * v)
+    sc = np.array([friction_scale(y[i, 2], s[i] * sm.dt, P) for i in range(len(s))])
+    g = (params["alpha0"] + params["alpha1"] * np.exp(-(v / params["v_s"]) ** 2)) * sc
+    zmax = g / params["sigma0"]
+    return np.clip(force / params["sigma0"], -zmax, zmax)
+
+
+def start_states(sm: Smoothed, params, starts, art: SensorArtefacts, observer: bool = True) -> np.ndarray:
+    """Estimated true state (x_v, x_v', x_p, v_p, p1, p2, z) at each window start; z from the
+    bristle observer (:func:`bristle_history`) or, with ``observer=False``, the quasi-static balance."""
     P = params.to_array()
     y = np.zeros((len(starts), N_STATE))
     s = np.asarray(starts)
@@ -97,13 +125,18 @@ def start_states(sm: Smoothed, params, starts, art: SensorArtefacts) -> np.ndarr
     y[:, 3] = v
     y[:, 4] = sm.p1[s] - art.offset_p1
     y[:, 5] = sm.p2[s] - art.offset_p2
-    a1, a2 = params.area_1, params.area_2
-    m = params["mass"]
-    force = y[:, 4] * a1 - y[:, 5] * a2 - m * params["gravity"] - m * sm.a_p[s] - params["alpha2"] * v
-    sc = np.array([friction_scale(y[i, 2], s[i] * sm.dt, P) for i in range(len(s))])
-    g = (params["alpha0"] + params["alpha1"] * np.exp(-(v / params["v_s"]) ** 2)) * sc
-    zmax = g / params["sigma0"]
-    y[:, 6] = np.clip(force / params["sigma0"], -zmax, zmax)
+    if not observer:
+        y[:, 6] = _quasi_static_z(sm, params, s, y, P)
+        return y
+    key = (P.tobytes(), art.position_lag, art.offset_p1, art.offset_p2)
+    if getattr(sm, "_z_key", None) != key:
+        y_first = np.array([[sm.x_v[0], sm.x_v_d[0], sm.x_p[0] + art.position_lag * sm.v_p[0], sm.v_p[0],
+                             sm.p1[0] - art.offset_p1, sm.p2[0] - art.offset_p2, 0.0]])
+        z0 = float(_quasi_static_z(sm, params, np.array([0]), y_first, P)[0])
+        sm._z = bristle_history(np.ascontiguousarray(sm.v_p), np.ascontiguousarray(sm.x_p + art.position_lag * sm.v_p),
+                                float(sm.dt), P, z0)
+        sm._z_key = key
+    y[:, 6] = sm._z[s]
     return y
 
 

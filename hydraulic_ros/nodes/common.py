@@ -211,3 +211,107 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
         except Exception:  # noqa: BLE001
             pass
     return code
+
+
+# --- fast paths for the 1 kHz loop (added for the loop benchmark; see plant_sim / smc_controller) ----------
+# Measured on the 2-core machine: about half of a subscriber's busy time per message went into converting
+# the message to Python (``*_convert_to_py``, ``Header.__init__`` ...). Subscriptions created with
+# ``raw=True`` hand the callback the serialized CDR bytes; the parsers below read the few fields the loop
+# needs with ``struct`` and fall back to ``deserialize_message`` for any encoding they do not know.
+import gc as _gc
+import struct as _struct
+
+SENSOR_QOS_LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                               durability=DurabilityPolicy.VOLATILE)
+"""Sensor-data QoS for *subscriptions* of the control loop: best effort, keep only the newest sample
+(compatible with publishers on :data:`SENSOR_QOS`)."""
+TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+"""``/hydraulic/setpoint_trajectory``: reliable, volatile, depth 1 (an old sample is worthless)."""
+
+_CDR_LE = b"\x00\x01"
+_U32 = _struct.Struct("<I")
+_STAMP = _struct.Struct("<iI")
+_DD = _struct.Struct("<dd")
+
+
+def _cdr_string_end(b, o: int) -> int:
+    """Offset just after the CDR string whose length word is at ``o`` (4-aligned)."""
+    return o + 4 + _U32.unpack_from(b, o)[0]
+
+
+def _align(o: int, n: int) -> int:
+    """Align absolute offset ``o`` to ``n`` relative to the CDR body (which starts at byte 4)."""
+    return 4 + ((o - 4 + n - 1) & ~(n - 1))
+
+
+def parse_pressure_raw(b) -> tuple[int, int, float]:
+    """``(sec, nanosec, pa)`` of a serialized sensor_msgs/FluidPressure (``raw=True`` subscription)."""
+    if b[:2] != _CDR_LE:
+        m = _deserialize(b, FluidPressure)
+        return m.header.stamp.sec, m.header.stamp.nanosec, float(m.fluid_pressure)
+    sec, ns = _STAMP.unpack_from(b, 4)
+    o = _align(_cdr_string_end(b, 12), 8)
+    return sec, ns, _DD.unpack_from(b, o)[0]
+
+
+def parse_joint_state_raw(b):
+    """``(sec, nanosec, names, position, velocity, effort)`` of a serialized sensor_msgs/JointState
+    (tuples of str / float)."""
+    if b[:2] != _CDR_LE:
+        m = _deserialize(b, JointState)
+        return (m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.name), tuple(m.position), tuple(m.velocity),
+                tuple(m.effort))
+    sec, ns = _STAMP.unpack_from(b, 4)
+    o = _align(_cdr_string_end(b, 12), 4)
+    n = _U32.unpack_from(b, o)[0]
+    o += 4
+    names = []
+    for _ in range(n):
+        o = _align(o, 4)
+        L = _U32.unpack_from(b, o)[0]
+        names.append(bytes(b[o + 4:o + 3 + L]).decode())
+        o += 4 + L
+    seqs = []
+    for _ in range(3):
+        o = _align(o, 4)
+        n = _U32.unpack_from(b, o)[0]
+        o += 4
+        if n:
+            o = _align(o, 8)
+            seqs.append(_struct.unpack_from(f"<{n}d", b, o))
+            o += 8 * n
+        else:
+            seqs.append(())
+    return sec, ns, tuple(names), seqs[0], seqs[1], seqs[2]
+
+
+def _deserialize(b, msg_type):
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(b, msg_type)
+
+
+def freeze_gc() -> None:
+    """Move everything allocated so far (rclpy, numba, numpy: some 10^5 objects) out of the cyclic
+    garbage collector's reach. Call once the node is built: full collections then scan only what the
+    loop allocates, instead of pausing the process for tens of ms every few seconds."""
+    _gc.collect()
+    _gc.freeze()
+
+
+def apply_rt_priority_from_env(var: str = "HYDRAULIC_ROS_RT_PRIORITY") -> int:
+    """Opt-in real-time scheduling: if ``$HYDRAULIC_ROS_RT_PRIORITY`` is 1..99, switch this thread to
+    SCHED_FIFO at that priority *before* rclpy.init, so the DDS and executor threads created later inherit
+    it. Returns the priority applied (0: none; failures, e.g. no CAP_SYS_NICE, are ignored)."""
+    try:
+        prio = int(os.environ.get(var, "0") or 0)
+    except ValueError:
+        return 0
+    if not 1 <= prio <= 99:
+        return 0
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (AttributeError, OSError):
+        return 0
+    return prio

@@ -18,6 +18,7 @@ validated (refused with the reason, old value kept).
 """
 from __future__ import annotations
 
+import struct
 from collections import OrderedDict
 
 from rclpy.node import Node
@@ -26,7 +27,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from .. import topics
 from ..control.estimators import VELOCITY_METHODS, estimator_config
 from ..control.runtime import FrictionEstimatorCore
-from .common import SENSOR_QOS, NodeStartupError, declare_parameter, parse_joint_state, run_node
+from .common import (SENSOR_QOS, SENSOR_QOS_LATEST, NodeStartupError, apply_rt_priority_from_env, declare_parameter,
+                     freeze_gc, parse_joint_state_raw, parse_pressure_raw, run_node)
 from .parameters import accepted, controller_defaults, declare_plant_parameters, refused, validate_plant_change
 
 ESTIMATOR_PARAMS = ("velocity_estimator", "observer_bandwidth", "velocity_filter_time_constant")
@@ -65,10 +67,12 @@ class SampleAssembler:
         return None
 
 
-def make_estimate(stamp, est) -> JointState:
-    msg = JointState()
+def make_estimate(stamp, est, msg: JointState | None = None) -> JointState:
+    """The estimate message; ``msg``: a message from an earlier call to fill again (names kept)."""
+    if msg is None:
+        msg = JointState()
+        msg.name = [topics.PISTON_JOINT, topics.BRISTLE_JOINT]
     msg.header.stamp = stamp
-    msg.name = [topics.PISTON_JOINT, topics.BRISTLE_JOINT]
     msg.position = [float(est.position), float(est.bristle)]
     msg.velocity = [float(est.velocity), float(est.bristle_rate)]
     msg.effort = [float(est.friction), float(est.friction_lugre)]
@@ -100,12 +104,19 @@ class FrictionEstimatorNode(Node):
         self._last_key = None
         self._last_msg = None
         self.updates = 0
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, SENSOR_QOS)
-        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, lambda m: self._on_p(m, "p1"), SENSOR_QOS)
-        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, lambda m: self._on_p(m, "p2"), SENSOR_QOS)
+        self._msgs = [JointState(), JointState()]  # two alternating reusable messages (one may be cached for re-sends)
+        for m in self._msgs:
+            m.name = [topics.PISTON_JOINT, topics.BRISTLE_JOINT]
+        self._js_names = None
+        self._js_index = None
+        # raw (serialized) subscriptions, newest sample only: see common.parse_*_raw
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, SENSOR_QOS_LATEST, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, self._on_p1, SENSOR_QOS_LATEST, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, SENSOR_QOS_LATEST, raw=True)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self.get_logger().info(f"friction estimator ({self.method}) at {rate:g} Hz")
+        freeze_gc()
 
     # --- parameters -------------------------------------------------------------------
     def _estimator_values(self, params):
@@ -143,19 +154,30 @@ class FrictionEstimatorNode(Node):
             self.get_logger().info(f"{p.name} set to {p.value}")
 
     # --- samples ----------------------------------------------------------------------
-    def _on_js(self, msg: JointState) -> None:
+    def _on_js(self, b) -> None:
         try:
-            _, x_p, _ = parse_joint_state(msg)
-        except ValueError as exc:
-            self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
+            sec, ns, names, pos, _, _ = parse_joint_state_raw(b)
+            if names != self._js_names:
+                self._js_index = names.index(topics.PISTON_JOINT)
+                names.index(topics.SPOOL_JOINT)
+                self._js_names = names
+            x_p = pos[self._js_index]
+        except (ValueError, IndexError, struct.error):
+            self._js_names = None
+            self.get_logger().warning(f"joint state without {topics.PISTON_JOINT}/{topics.SPOOL_JOINT} positions ignored",
+                                      throttle_duration_sec=5.0)
             return
-        self._add("js", msg.header.stamp, x_p)
+        self._add("js", (sec, ns), x_p)
 
-    def _on_p(self, msg: FluidPressure, kind: str) -> None:
-        self._add(kind, msg.header.stamp, float(msg.fluid_pressure))
+    def _on_p1(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._add("p1", (sec, ns), pa)
 
-    def _add(self, kind, stamp, value) -> None:
-        key = stamp_key(stamp)
+    def _on_p2(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._add("p2", (sec, ns), pa)
+
+    def _add(self, kind, key, value) -> None:
         if key == self._last_key:
             if kind == "js" and self._last_msg is not None:
                 self.pub.publish(self._last_msg)  # a re-sent sample: same estimate again
@@ -168,11 +190,14 @@ class FrictionEstimatorNode(Node):
         est = self.core.update(d["js"], d["p1"], d["p2"])
         self.updates += 1
         self._last_key = key
-        self._last_msg = make_estimate(stamp, est)
-        self.pub.publish(self._last_msg)
+        msg = self._msgs[self.updates & 1]
+        msg.header.stamp.sec, msg.header.stamp.nanosec = key
+        self._last_msg = make_estimate(msg.header.stamp, est, msg)
+        self.pub.publish(msg)
 
 
 def main(args=None):
+    apply_rt_priority_from_env()
     return run_node(FrictionEstimatorNode, args)
 
 

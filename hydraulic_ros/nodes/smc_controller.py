@@ -46,6 +46,7 @@ the reason, old value kept), taking effect on the next cycle.
 from __future__ import annotations
 
 import math
+import struct
 import time
 
 from rclpy.clock import Clock, ClockType
@@ -56,14 +57,30 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from .. import topics
 from ..control.runtime import ControllerCore, FrictionEstimate
 from ..control.sliding_mode import GainError
-from .common import (COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS, NodeStartupError, declare_parameter, parse_joint_state,
+from .common import (COMMAND_QOS, SENSOR_QOS, SENSOR_QOS_LATEST, SETPOINT_QOS, TRAJECTORY_QOS, NodeStartupError,
+                     apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw, parse_pressure_raw,
                      run_node)
-from .friction_estimator import SampleAssembler, stamp_key
+from .friction_estimator import SampleAssembler
 from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain_parameters, declare_plant_parameters,
                          gains_from, refused, validate_plant_change)
 
 TRIGGERS = ("auto", "sample", "timer", "lockstep")
+ESTIMATE_SYNCS = ("auto", "stamp", "latest")
 N_DIAG = len(topics.DIAGNOSTICS_FIELDS)
+SETPOINT_TRAJECTORY = "/hydraulic/setpoint_trajectory"  # std_msgs/Float64MultiArray [x_d, x_d', x_d'', x_d''']
+TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
+
+
+def trajectory_stamp(msg) -> float | None:
+    """Sample time (s) of a setpoint trajectory message: ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC``."""
+    try:
+        lab = msg.layout.dim[0].label
+        if lab.startswith("stamp="):
+            sec, ns = lab[6:].split(".")
+            return int(sec) + int(ns) * 1e-9
+    except (IndexError, ValueError):
+        pass
+    return None
 
 
 class SmcController(Node):
@@ -86,34 +103,61 @@ class SmcController(Node):
         if trig == "auto":
             trig = "lockstep" if self.get_parameter("use_sim_time").value else "sample"
         self.trigger = trig
+        sync = dp("estimate_sync", "auto", "stamp (wait for the friction estimate of the same sample: the in-process "
+                  "order), latest (compute on the sensor sample with the newest estimate, one DDS hop less), auto "
+                  "(latest for trigger sample, else stamp)", read_only=True)
+        if sync not in ESTIMATE_SYNCS:
+            raise NodeStartupError(f"parameter estimate_sync: '{sync}' unknown; allowed: {', '.join(ESTIMATE_SYNCS)}")
+        if sync == "auto":
+            sync = "latest" if trig == "sample" else "stamp"
+        if trig == "timer":
+            sync = "latest"
+        self.estimate_sync = sync
+        self.estimate_max_age = dp("estimate_max_age_periods", 5, "estimate_sync latest: use the newest estimate while it is "
+                                   "at most this many periods older than the sample, else wait for the sample's own",
+                                   low=0, high=100000)
+        self.traj_timeout = dp("setpoint_trajectory_timeout", 0.1, f"use a {SETPOINT_TRAJECTORY} sample (x_d and its "
+                               "derivatives, extrapolated to the sensor sample) while it is at most this far from the sample "
+                               "time; otherwise hold /hydraulic/setpoint with derivatives 0", low=0.0, high=10.0, unit="s")
+        self.diag_every = dp("diagnostics_decimation", 1, "publish the diagnostics on every N-th cycle", low=1, high=100000)
         self.core = ControllerCore(self.params, self.gains)
         self.period = 1.0 / self.rate
 
         self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
         self.pub_diag = self.create_publisher(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, SENSOR_QOS)
-        self.asm = SampleAssembler(("js", "p1", "p2", "est") if trig != "timer" else ("js", "p1", "p2"))
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, SENSOR_QOS)
-        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, lambda m: self._on_part("p1", m.header.stamp, float(m.fluid_pressure)), SENSOR_QOS)
-        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, lambda m: self._on_part("p2", m.header.stamp, float(m.fluid_pressure)), SENSOR_QOS)
-        self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS)
+        self.asm = SampleAssembler(("js", "p1", "p2", "est") if sync == "stamp" else ("js", "p1", "p2"))
+        # raw (serialized) subscriptions: the loop reads its few fields with struct (see common.parse_*_raw)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, SENSOR_QOS_LATEST, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, self._on_p1, SENSOR_QOS_LATEST, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, SENSOR_QOS_LATEST, raw=True)
+        self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS_LATEST, raw=True)
         self.create_subscription(Float64, topics.SETPOINT, self._on_setpoint, SETPOINT_QOS)
+        self.create_subscription(Float64MultiArray, SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_QOS)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
         self.setpoint = None
-        self.latest = None  # (x_p, p1, p2) newest complete sample (timer mode)
+        self.trajectory = None  # newest valid trajectory sample: (t, x_d, x_d', x_d'', x_d''')
+        self.latest = None  # (x_p, p1, p2, key) newest complete sample (timer mode)
         self.estimate = None
+        self._est_key = None
+        self._pending = None  # latest mode: (key, x_p, p1, p2) waiting for a fresh enough estimate
         self._last_key = None
         self._t_sample = time.monotonic()  # stale check counts from start
         self.stale = False
         self.cycles = 0
+        self._cmd = Float64()
+        self._js_names = None
+        self._js_index = None
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if trig == "timer":
             self.create_timer(self.period, self._on_timer, clock=wall)
         elif trig == "sample":  # the check needs no 1 kHz wake-ups: half the timeout is enough
             self.create_timer(max(self.period, 0.5 * self.stale_periods * self.period), self._stale_check, clock=wall)
-        self.get_logger().info(f"smc_controller ({trig}) at {self.rate:g} Hz: lambda1 {self.gains.lambda1:g}, lambda2 "
-                               f"{self.gains.lambda2:g}, eta {self.gains.eta:g}, eps {self.gains.eps:g}, {self.gains.switching_law}")
+        self.get_logger().info(f"smc_controller ({trig}, estimate {sync}) at {self.rate:g} Hz: lambda1 {self.gains.lambda1:g}, "
+                               f"lambda2 {self.gains.lambda2:g}, eta {self.gains.eta:g}, eps {self.gains.eps:g}, "
+                               f"{self.gains.switching_law}")
+        freeze_gc()
 
     # --- parameters -------------------------------------------------------------------
     def _validate(self, params):
@@ -137,6 +181,12 @@ class SmcController(Node):
         for p in params:
             if p.name == "stale_timeout_periods":
                 self.stale_periods = int(p.value)
+            elif p.name == "estimate_max_age_periods":
+                self.estimate_max_age = int(p.value)
+            elif p.name == "setpoint_trajectory_timeout":
+                self.traj_timeout = float(p.value)
+            elif p.name == "diagnostics_decimation":
+                self.diag_every = int(p.value)
             self.get_logger().info(f"{p.name} set to {p.value}")
 
     # --- inputs -------------------------------------------------------------------------
@@ -151,28 +201,58 @@ class SmcController(Node):
             self.get_logger().info(f"setpoint {x:g} m")
         self.setpoint = x
 
-    def _on_js(self, msg: JointState) -> None:
-        try:
-            _, x_p, _ = parse_joint_state(msg)
-        except ValueError as exc:
-            self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
+    def _on_trajectory(self, msg: Float64MultiArray) -> None:
+        t = trajectory_stamp(msg)
+        d = msg.data
+        L = self.params["stroke"]
+        if t is None or len(d) < 4 or not all(math.isfinite(v) for v in d[:4]) or not 0.0 <= d[0] <= L:
+            self.get_logger().warning(f"setpoint trajectory {list(d[:4])} (stamp {t}) refused: needs a stamp label, four "
+                                      f"finite values and x_d inside the stroke 0..{L:g} m", throttle_duration_sec=2.0)
             return
-        self._on_part("js", msg.header.stamp, x_p)
+        self.trajectory = (t, float(d[0]), float(d[1]), float(d[2]), float(d[3]))
 
-    def _on_estimate(self, msg: JointState) -> None:
+    def _on_js(self, b) -> None:
         try:
-            est = FrictionEstimate(msg.position[0], msg.velocity[0], msg.position[1], msg.velocity[1], msg.effort[0],
-                                   msg.effort[1])
-        except IndexError:
+            sec, ns, names, pos, _, _ = parse_joint_state_raw(b)
+            if names != self._js_names:
+                self._js_index = names.index(topics.PISTON_JOINT)
+                names.index(topics.SPOOL_JOINT)
+                self._js_names = names
+            x_p = pos[self._js_index]
+        except (ValueError, IndexError, struct.error):
+            self._js_names = None
+            self.get_logger().warning(f"joint state without {topics.PISTON_JOINT}/{topics.SPOOL_JOINT} positions ignored",
+                                      throttle_duration_sec=5.0)
+            return
+        self._on_part("js", (sec, ns), x_p)
+
+    def _on_p1(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._on_part("p1", (sec, ns), pa)
+
+    def _on_p2(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._on_part("p2", (sec, ns), pa)
+
+    def _on_estimate(self, b) -> None:
+        try:
+            sec, ns, _, pos, vel, eff = parse_joint_state_raw(b)
+            est = FrictionEstimate(pos[0], vel[0], pos[1], vel[1], eff[0], eff[1])
+        except (IndexError, struct.error):
             self.get_logger().warning("malformed friction estimate ignored", throttle_duration_sec=5.0)
             return
-        if self.trigger == "timer":
-            self.estimate = est
+        key = (sec, ns)
+        if self.estimate_sync == "stamp":
+            self._on_part("est", key, est)
             return
-        self._on_part("est", msg.header.stamp, est)
+        if self._est_key is None or key > self._est_key:
+            self.estimate, self._est_key = est, key
+        pend = self._pending
+        if pend is not None and key >= pend[0]:
+            self._pending = None
+            self._cycle(pend[1], pend[2], pend[3], est, pend[0])
 
-    def _on_part(self, kind, stamp, value) -> None:
-        key = stamp_key(stamp)
+    def _on_part(self, kind, key, value) -> None:
         if self._last_key is not None and key <= self._last_key:
             return  # this stamp is answered already (re-sent sample) or older
         d = self.asm.add(kind, key, value)
@@ -181,15 +261,24 @@ class SmcController(Node):
         self._last_key = key
         self._t_sample = time.monotonic()
         if self.trigger == "timer":
-            self.latest = (d["js"], d["p1"], d["p2"])
+            self.latest = (d["js"], d["p1"], d["p2"], key)
             return
-        self._cycle(d["js"], d["p1"], d["p2"], d["est"], key)
+        if self.estimate_sync == "stamp":
+            self._cycle(d["js"], d["p1"], d["p2"], d["est"], key)
+            return
+        ek = self._est_key
+        if ek is not None and (key[0] - ek[0]) + (key[1] - ek[1]) * 1e-9 <= self.estimate_max_age * self.period + 1e-9:
+            self._pending = None
+            self._cycle(d["js"], d["p1"], d["p2"], self.estimate, key)
+        else:
+            self._pending = (key, d["js"], d["p1"], d["p2"])  # wait for this sample's own estimate
 
     # --- cycles -------------------------------------------------------------------------
     def _on_timer(self) -> None:
         if self._stale_check() or self.latest is None or self.estimate is None:
             return
-        self._cycle(*self.latest, self.estimate)
+        x_p, p1, p2, key = self.latest
+        self._cycle(x_p, p1, p2, self.estimate, key, labelled=False)
 
     def _stale_check(self) -> bool:
         if self._last_key is None:
@@ -199,7 +288,8 @@ class SmcController(Node):
             if not self.stale:
                 self.stale = True
                 self.get_logger().warning(f"sensor data stale ({age * 1e3:.1f} ms without a complete sample): valve 0 V")
-            self.pub_cmd.publish(Float64(data=0.0))
+            self._cmd.data = 0.0
+            self.pub_cmd.publish(self._cmd)
             diag = [0.0] * N_DIAG
             diag[7] = 1.0
             diag[8] = self.setpoint if self.setpoint is not None else math.nan
@@ -207,25 +297,43 @@ class SmcController(Node):
             return True
         return False
 
-    def _cycle(self, x_p, p1, p2, est, key=None) -> None:
+    def reference(self, t: float) -> tuple:
+        """(x_d, x_d', x_d'', x_d''') for a sensor sample at time t: the newest trajectory sample,
+        third-order Taylor-extrapolated from its stamp to t, while it is within
+        ``setpoint_trajectory_timeout`` of t; otherwise the held setpoint with derivatives 0."""
+        tr = self.trajectory
+        if tr is not None:
+            h = t - tr[0]
+            if -self.traj_timeout <= h <= self.traj_timeout:
+                _, x, v, a, j = tr
+                xd = x + h * (v + h * (0.5 * a + h * j / 6.0))
+                return min(max(xd, 0.0), self.params["stroke"]), v + h * (a + 0.5 * h * j), a + h * j, j
+        return self.setpoint, 0.0, 0.0, 0.0
+
+    def _cycle(self, x_p, p1, p2, est, key, labelled: bool = True) -> None:
         if self.stale:
             self.stale = False
             self.get_logger().info("sensor data back: control resumed")
         if self.setpoint is None:
             self.setpoint = float(x_p)  # hold where the piston is
             self.get_logger().info(f"no setpoint yet: holding x_p = {x_p:.4f} m")
-        out = self.core.compute(x_p, p1, p2, est, (self.setpoint, 0.0, 0.0, 0.0))
+        ref = self.reference(key[0] + key[1] * 1e-9)
+        out = self.core.compute(x_p, p1, p2, est, ref)
         u = float(out.u) if math.isfinite(out.u) else 0.0
-        self.pub_cmd.publish(Float64(data=u))
+        self._cmd.data = u
+        self.pub_cmd.publish(self._cmd)
+        self.cycles += 1
+        if self.cycles % self.diag_every:
+            return
         diag = Float64MultiArray(data=[float(out.tracking_error), float(out.s), float(out.u_linear), float(out.u_robust),
-                                       float(out.f_hat), float(out.b), u, 0.0, float(self.setpoint)])
-        if key is not None:  # the sample this cycle answers, for recorders: label "stamp=SEC.NANOSEC"
+                                       float(out.f_hat), float(out.b), u, 0.0, float(ref[0])])
+        if labelled:  # the sample this cycle answers, for recorders: label "stamp=SEC.NANOSEC"
             diag.layout.dim = [MultiArrayDimension(label=f"stamp={key[0]}.{key[1]:09d}", size=N_DIAG, stride=N_DIAG)]
         self.pub_diag.publish(diag)
-        self.cycles += 1
 
 
 def main(args=None):
+    apply_rt_priority_from_env()
     return run_node(SmcController, args)
 
 

@@ -139,7 +139,7 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y0, n_steps, dt, n_
     if seed >= 0:
         np.random.seed(seed)
     y = y0.copy()
-    work = np.zeros((5, N_STATE))
+    work = np.zeros((7, N_STATE))
     J = np.zeros((N_STATE, N_STATE))
     piv = np.zeros(N_STATE, dtype=np.int64)
     est = np.zeros(N_FE)
@@ -176,7 +176,7 @@ def open_loop_kernel(P_plant, u_seq, y0, dt, n_sub, sc, seed, log):
     if seed >= 0:
         np.random.seed(seed)
     y = y0.copy()
-    work = np.zeros((5, N_STATE))
+    work = np.zeros((7, N_STATE))
     J = np.zeros((N_STATE, N_STATE))
     piv = np.zeros(N_STATE, dtype=np.int64)
     meas = np.zeros(4)

@@ -5,7 +5,8 @@ The plant is stiff: bristle damping puts a pole near -(sigma1+alpha2)/m
 the valve poles sit near -2000 1/s. An explicit method would need microsecond
 steps. We use the L-stable, second-order Rosenbrock method ROS2 (Verwer et al.
 1999, gamma = 1 + 1/sqrt(2)) with the analytic Jacobian: one LU of
-``I - gamma h J`` and two solves per substep, stable for any stiffness and
+``I - gamma h J`` (exploiting the plant's sparsity, see
+``structured_factor``) and two solves per substep, stable for any stiffness and
 accurate at two substeps per 1 ms control step (see test_sim_accuracy). Where
 the velocity reverses, the friction's slope jumps (|v| in eq. 5.5) and a
 linearly implicit step can overshoot; an embedded error estimate catches
@@ -69,6 +70,66 @@ def lu_solve_inplace(LU, piv, b):
         b[i] = s / LU[i, i]
 
 
+@njit(cache=True, error_model="numpy")
+def structured_factor(M, W):
+    """Factor M = I - gamma h J using the plant's sparsity: the valve block is
+    decoupled, the x_p and z rows are eliminated, leaving a 3x3 system in
+    (v_p, p1, p2) whose inverse goes to W[5, 0:9] (row-major).
+
+    Pattern (row: nonzero columns): x_v: x_v, x_v'; x_v': x_v, x_v';
+    x_p: x_p, v_p; v_p: x_p, v_p, p1, p2, z; p1, p2: x_v, x_p, v_p, p1, p2;
+    z: v_p, z (see :func:`plant_jacobian`)."""
+    m23 = M[2, 3]
+    r66 = 1.0 / M[6, 6]
+    a00 = M[3, 3] - M[3, 2] * m23 - M[3, 6] * M[6, 3] * r66
+    a01 = M[3, 4]
+    a02 = M[3, 5]
+    a10 = M[4, 3] - M[4, 2] * m23
+    a11 = M[4, 4]
+    a12 = M[4, 5]
+    a20 = M[5, 3] - M[5, 2] * m23
+    a21 = M[5, 4]
+    a22 = M[5, 5]
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    inv = 1.0 / det
+    w = W[5]
+    w[0] = c00 * inv
+    w[1] = (a02 * a21 - a01 * a22) * inv
+    w[2] = (a01 * a12 - a02 * a11) * inv
+    w[3] = c01 * inv
+    w[4] = (a00 * a22 - a02 * a20) * inv
+    w[5] = (a02 * a10 - a00 * a12) * inv
+    w[6] = c02 * inv
+    # W has at least 7 columns: the last two entries go to row 6
+    W[6, 0] = (a01 * a20 - a00 * a21) * inv
+    W[6, 1] = (a00 * a11 - a01 * a10) * inv
+
+
+@njit(cache=True, error_model="numpy")
+def structured_solve(M, W, b):
+    """Solve M k = b in place (b becomes k) with :func:`structured_factor`'s W."""
+    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    k0 = (M[1, 1] * b[0] - M[0, 1] * b[1]) / det
+    k1 = (M[0, 0] * b[1] - M[1, 0] * b[0]) / det
+    r66 = 1.0 / M[6, 6]
+    r0 = b[3] - M[3, 2] * b[2] - M[3, 6] * b[6] * r66
+    r1 = b[4] - M[4, 0] * k0 - M[4, 2] * b[2]
+    r2 = b[5] - M[5, 0] * k0 - M[5, 2] * b[2]
+    w = W[5]
+    k3 = w[0] * r0 + w[1] * r1 + w[2] * r2
+    k4 = w[3] * r0 + w[4] * r1 + w[5] * r2
+    k5 = w[6] * r0 + W[6, 0] * r1 + W[6, 1] * r2
+    b[2] = b[2] - M[2, 3] * k3
+    b[6] = (b[6] - M[6, 3] * k3) * r66
+    b[0] = k0
+    b[1] = k1
+    b[3] = k3
+    b[4] = k4
+    b[5] = k5
+
 # error weights of the embedded estimate: absolute tolerances per state
 # (x_v V, x_v' V/s, x_p m, v_p m/s, p1 Pa, p2 Pa, z m) and a relative one
 ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-6])
@@ -94,14 +155,22 @@ def ros2_step(t, y, u, h, P, work, J, piv, atol, rtol):
         for j in range(n):
             J[i, j] = -gh * J[i, j]
         J[i, i] += 1.0
-    lu_factor_inplace(J, piv)
-    lu_solve_inplace(J, piv, k1)
+    structured = work.shape[0] >= 7  # rows 5-6 hold the reduced 3x3 inverse
+    if structured:
+        structured_factor(J, work)
+        structured_solve(J, work, k1)
+    else:
+        lu_factor_inplace(J, piv)
+        lu_solve_inplace(J, piv, k1)
     for i in range(n):
         ytmp[i] = y[i] + h * k1[i]
     plant_rhs(t + h, ytmp, u, P, k2)
     for i in range(n):
         k2[i] = k2[i] - 2.0 * k1[i]
-    lu_solve_inplace(J, piv, k2)
+    if structured:
+        structured_solve(J, work, k2)
+    else:
+        lu_solve_inplace(J, piv, k2)
     err = 0.0
     for i in range(n):
         ynew[i] = y[i] + 1.5 * h * k1[i] + 0.5 * h * k2[i]
@@ -207,7 +276,7 @@ def advance(t, y, u, dt, n_sub, P, work, J, piv):
 
 def make_workspace():
     """Scratch arrays for :func:`advance`."""
-    return np.zeros((5, N_STATE)), np.zeros((N_STATE, N_STATE)), np.zeros(N_STATE, dtype=np.int64)
+    return np.zeros((7, N_STATE)), np.zeros((N_STATE, N_STATE)), np.zeros(N_STATE, dtype=np.int64)
 
 
 class PlantSimulator:
