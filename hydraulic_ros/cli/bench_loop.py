@@ -6,6 +6,23 @@ publishing it to the first valve command arriving after it (the command
 answering it: the controller computes once per complete sample); the rate of
 samples and of answered samples; periods the sampling thread missed. CPU per
 node from /proc/PID/stat (utime + stime) over the measurement window.
+
+The nodes run with SCHED_FIFO priority ``rt_priority`` (default 50, from
+``$HYDRAULIC_ROS_RT_PRIORITY`` if set; 0 = normal), as a real-time loop on a
+rig would; the JSON reports it and the policy the processes got, plus the load
+average (other work on the 2-core machine dominates runs without priority).
+
+Before/after (10-20 s runs, 1 kHz, trigger sample):
+
+| | rate ratio | p50 | p99 (periods) | missed | CPU plant/est/ctl % |
+|---|---|---|---|---|---|
+| before (load ~2.6) | 0.67 | 0.63 | 1.11 | 3256/10 s | 41 / 29 / 47 |
+| after, normal priority (load ~3) | 0.58 | 0.46 | 1.89 | 4162/10 s | 29 / 16 / 33 |
+| after, SCHED_FIFO 50 (load 8.4) | 0.996 | 0.34 | 0.45 | 28/8 s | 30 / 18 / 29 |
+
+Without priority the rate depends on the other load (0.43 at load 8.9); the
+sampling thread itself then misses periods. Changes: see the docstrings of
+plant_sim, friction_estimator and smc_controller.
 """
 from __future__ import annotations
 
@@ -16,6 +33,8 @@ import time
 import numpy as np
 
 TICKS = os.sysconf("SC_CLK_TCK")
+RT_ENV = "HYDRAULIC_ROS_RT_PRIORITY"
+DEFAULT_RT_PRIORITY = 50
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -24,13 +43,27 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICKS  # utime, stime (fields 14, 15)
 
 
+def _policy(pid: int) -> str:
+    try:
+        pol = os.sched_getscheduler(pid)
+    except OSError:
+        return "?"
+    return {os.SCHED_FIFO: "fifo", os.SCHED_RR: "rr"}.get(pol, "other")
+
+
 def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigger: str = "sample",
-                       warmup_s: float = 2.0) -> dict:
+                       warmup_s: float = 2.0, rt_priority: int | None = None) -> dict:
+    """``rt_priority``: SCHED_FIFO priority of the three node processes (default: $HYDRAULIC_ROS_RT_PRIORITY,
+    else 50; 0 = normal scheduling). Reported in the JSON with the policy the processes actually got."""
     from .graph_demo import Proc, stop_all
 
+    if rt_priority is None:
+        rt_priority = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0)
     log_dir = tempfile.mkdtemp(prefix="hydraulic_bench_loop_")
     lat_path = os.path.join(log_dir, "latency.npz")
     procs = []
+    old_env = os.environ.get(RT_ENV)
+    os.environ[RT_ENV] = str(int(rt_priority))  # read by the nodes' main() before rclpy.init
     try:
         plant = Proc("hydraulic_ros.nodes.plant_sim", params={"sample_rate": float(rate_hz), "latency_log": lat_path},
                      log_dir=log_dir)
@@ -38,6 +71,10 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"sample_rate": float(rate_hz)}, log_dir=log_dir))
         procs.append(Proc("hydraulic_ros.nodes.smc_controller", params={"control_rate": float(rate_hz), "trigger": trigger},
                           log_dir=log_dir))
+        if old_env is None:
+            os.environ.pop(RT_ENV, None)
+        else:
+            os.environ[RT_ENV] = old_env
         sp = Proc("hydraulic_ros.nodes.setpoint", args=["sine", "--amplitude", "0.02", "--omega", "0.5", "--phase", "0.785",
                                                          "--offset", "0.06", "--duration", str(duration_s + warmup_s + 30)],
                   log_dir=log_dir, name="setpoint")
@@ -45,6 +82,7 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         # the graph is up when the controller answers (plant log shows no watchdog after start) - just wait
         time.sleep(warmup_s + 3.0)
         names = ("plant_sim", "friction_estimator", "smc_controller")
+        policies = {n: _policy(p.pid) for n, p in zip(names, procs)}
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in zip(names, procs)}
         t0 = time.monotonic()
         ns0 = time.monotonic_ns()
@@ -54,6 +92,10 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         ns1 = time.monotonic_ns()
         plant.stop()  # writes the latency log
     finally:
+        if old_env is None:
+            os.environ.pop(RT_ENV, None)
+        else:
+            os.environ[RT_ENV] = old_env
         stop_all(procs)
     st = np.load(lat_path)
     pub, lat = st["pub_ns"], st["latency_ns"]
@@ -79,6 +121,9 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         "cpu_percent": {n: 100.0 * (cpu1[n] - cpu0[n]) / wall for n in cpu0},
         "duration_s": wall,
         "trigger": trigger,
+        "rt_priority": int(rt_priority),
+        "scheduling": policies,
+        "load_average_1min": os.getloadavg()[0],
     }
 
 

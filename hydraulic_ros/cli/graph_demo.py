@@ -16,11 +16,22 @@ state error = mean |e| over the last second of the step; sine errors against
 the analytic sine, after its first second.
 
 Determinism: the driver holds plant_sim (``run_until``) while it publishes a
-setpoint, so the step is in place at sample 0; the sine's samples reach the
-controller within one sample of their simulated time. :func:`replay` re-runs
-exactly the recorded per-sample setpoints through the same core objects in
-process (PlantSimulator + FrictionEstimatorCore + ControllerCore, estimator
-before the law on each sample), which the graph must reproduce.
+setpoint, so the step is in place at sample 0. The sine comes with
+``/hydraulic/setpoint_trajectory`` (analytic derivatives), which the
+controller extrapolates to each sample, so the run equals
+``simulate_closed_loop`` of ``Sine(t0=step_duration)`` (before t0 that holds
+the step target: the same raw step) to ~1.5e-6 m (``_run``:
+``in_process_max_abs_diff_m``; ``sine_rms_ratio_graph_to_in_process``; before
+the trajectory the graph's sine RMS was ~2x the in-process one).
+:func:`replay` re-runs the recorded per-sample setpoints (or a reference array
+with derivatives) through the same core objects in process (PlantSimulator +
+FrictionEstimatorCore + ControllerCore, estimator before the law on each
+sample). The recorder spins an EventsExecutor (with timeouts only).
+
+Lockstep speed: /clock every 10 ms instead of every sample, supply pressure
+at 10 Hz, raw subscriptions and the recorder on an EventsExecutor. Measured
+real-time factor 0.19-0.20 at load average 10-11 (other sessions' processes
+on the 2 cores); the "before" 0.32-0.48 was at lower load, so no clean A/B.
 """
 from __future__ import annotations
 
@@ -147,6 +158,14 @@ def sine_reference(t, t0: float, offset: float):
     return offset + SINE["amplitude"] * np.sin(SINE["omega"] * (np.asarray(t) - t0) + SINE["phase"])
 
 
+def sine_derivatives(t, t0: float, offset: float):
+    """(n, 4): the thesis sine and its first three derivatives at t (started at t0)."""
+    a, w = SINE["amplitude"], SINE["omega"]
+    ph = w * (np.asarray(t, float) - t0) + SINE["phase"]
+    s, c = np.sin(ph), np.cos(ph)
+    return np.column_stack([offset + a * s, a * w * c, -a * w * w * s, -a * w * w * w * c])
+
+
 def in_process_metrics(params=None, gains=None, step_duration: float = 4.0, sine_duration: float = 12.0,
                        start: float = 0.05, n_sub: int = 2) -> dict:
     """The same metrics from :func:`simulate_closed_loop` (analytic references)."""
@@ -160,7 +179,13 @@ def in_process_metrics(params=None, gains=None, step_duration: float = 4.0, sine
     step = step_metrics(r.t, r["x_p_true"], start, start + STEP)
     offset = start + STEP - SINE["amplitude"] * math.sin(SINE["phase"])
     s = simulate_closed_loop(params, gains, Sine(offset=offset, **SINE), sine_duration, n_sub=n_sub)
-    return {"step": step, "sine": sine_metrics(s.t, s["x_p_true"], s["x_ref"]), "_step_result": r, "_sine_result": s}
+    # the graph demo's whole run in one call: a Sine with t0 = step_duration holds x_d(t0) = start + STEP
+    # (derivatives 0) before t0, which is the raw step from ``start``; then the sine with analytic derivatives
+    w = simulate_closed_loop(params, gains, Sine(offset=offset, t0=step_duration, **SINE), step_duration + sine_duration,
+                             initial_position=start, n_sub=n_sub)
+    mw = w.t >= step_duration
+    return {"step": step, "sine": sine_metrics(s.t, s["x_p_true"], s["x_ref"]), "_step_result": r, "_sine_result": s,
+            "sine_after_step": sine_metrics(w.t[mw], w["x_p_true"][mw], w["x_ref"][mw]), "_whole_result": w}
 
 
 def default_gains():
@@ -173,10 +198,11 @@ def default_gains():
 
 
 def replay(setpoints, start: float = 0.05, params=None, gains_schedule=None, dt: float = 1e-3, n_sub: int = 2,
-           estimator=None):
+           estimator=None, references=None):
     """In-process twin of the lockstep graph: per sample k, measure -> estimator -> law with
-    ``setpoints[k]`` held (derivatives 0) -> plant advances dt. ``gains_schedule``: {k: gains} from
-    sample k on. Returns (x_p per sample, u per sample)."""
+    ``setpoints[k]`` held (derivatives 0) -> plant advances dt. ``references``: an (n, 4) array of
+    (x_d and its first three derivatives) per sample used instead (the controller with a setpoint trajectory);
+    ``gains_schedule``: {k: gains} from sample k on. Returns (x_p per sample, u per sample)."""
     from ..control.runtime import ControllerCore, FrictionEstimatorCore
     from ..model.parameters import load_parameters
     from ..model.plant import P1, P2, XP
@@ -195,7 +221,8 @@ def replay(setpoints, start: float = 0.05, params=None, gains_schedule=None, dt:
         y = sim.state
         xs[k] = y[XP]
         e = est.update(y[XP], y[P1], y[P2])
-        out = ctl.compute(y[XP], y[P1], y[P2], e, (setpoints[k], 0.0, 0.0, 0.0))
+        ref = (setpoints[k], 0.0, 0.0, 0.0) if references is None else tuple(references[k])
+        out = ctl.compute(y[XP], y[P1], y[P2], e, ref)
         us[k] = out.u
         sim.step(out.u, dt)
     return xs, us
@@ -213,7 +240,7 @@ class LockstepGraph:
     def __init__(self, log_dir: str | None = None, controller_params: dict | None = None, plant_params: dict | None = None,
                  params_file: str | None = None, timeout: float = 60.0):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock as ClockMsg
         from sensor_msgs.msg import JointState
@@ -234,7 +261,7 @@ class LockstepGraph:
         rclpy.init(context=self.context)
         try:
             self.node = rclpy.create_node("graph_demo_recorder", context=self.context)
-            self.ex = SingleThreadedExecutor(context=self.context)
+            self.ex = EventsExecutor(context=self.context)  # spin_once/spin_until_future_complete with timeouts only
             self.ex.add_node(self.node)
             deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
             self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_js, deep)
@@ -403,13 +430,23 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
     run = {"wall_time_s": t_wall, "sim_time_s": float(t[-1] + 1e-3), "samples": int(t.size),
            "real_time_factor": float((t[-1] + 1e-3) / t_wall), "exit_codes": codes, "log_dir": log_dir}
     if compare:
-        xs, _ = replay(sp, start=start)
+        # the controller's reference per sample: the held step, then the analytic sine with its derivatives
+        # (what it extrapolates from /hydraulic/setpoint_trajectory; the recorded x_d = sp must agree)
+        refs = np.column_stack([sp, np.zeros((sp.size, 3))])
+        refs[~ms] = sine_derivatives(t[~ms], step_duration, offset)
+        run["reference_max_abs_diff_m"] = float(np.max(np.abs(refs[~ms, 0] - sp[~ms]))) if (~ms).any() else 0.0
+        xs, _ = replay(sp, start=start, references=refs)
         run["replay_max_abs_diff_m"] = float(np.max(np.abs(xs - x)))
         ip = in_process_metrics(step_duration=step_duration, sine_duration=sine_duration, start=start)
         run["in_process"] = {"step": ip["step"], "sine": ip["sine"]}
-        # the same held-sample semantics in process: replayed sine part only (derivatives 0)
         run["replay_metrics"] = {"step": step_metrics(t[ms], xs[ms], start, target),
                                  "sine": sine_metrics(t[~ms], xs[~ms], sine_reference(t[~ms], step_duration, offset))}
+        # against simulate_closed_loop of the same run (step, then the analytic Sine from the step's end state)
+        xw = ip["_whole_result"]["x_p_true"]
+        n = min(xw.size, x.size)
+        run["in_process"]["sine_after_step"] = ip["sine_after_step"]
+        run["in_process_max_abs_diff_m"] = float(np.max(np.abs(xw[:n] - x[:n])))
+        run["sine_rms_ratio_graph_to_in_process"] = metrics["sine"]["rms_error_m"] / ip["sine_after_step"]["rms_error_m"]
     metrics["_run"] = run
     metrics["_series"] = {"t": t, "x_p": x, "setpoint": sp, "u": u}
     if out_dir:

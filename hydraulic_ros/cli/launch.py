@@ -22,6 +22,16 @@ import time
 ERR = 2
 
 
+def _die_with_parent() -> None:
+    """Child side: get SIGTERM if hydraulic-launch itself dies (even by SIGKILL), so no node is orphaned."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:  # not Linux: the SIGINT/SIGTERM handler below still stops the children
+        pass
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         print(f"hydraulic-launch: error: {message}", file=sys.stderr)
@@ -64,7 +74,7 @@ def main(args=None) -> int:
             cmd = [sys.executable, "-m", f"hydraulic_ros.{pkg}.{name}"] + (["--ros-args", *ros] if ros else [])
             out = open(os.path.join(o.log_dir, f"{name}.log"), "wb") if o.log_dir else None
             procs.append((name, subprocess.Popen(cmd, env=node_env(), stdout=out, stderr=subprocess.STDOUT if out else None,
-                                                 start_new_session=True)))
+                                                 start_new_session=True, preexec_fn=_die_with_parent)))
         print(f"hydraulic-launch: started {', '.join(f'{n} (pid {p.pid})' for n, p in procs)}; Ctrl-C stops all",
               file=sys.stderr)
         while stop["sig"] is None:

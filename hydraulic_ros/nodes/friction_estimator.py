@@ -15,6 +15,15 @@ Parameters: every plant/friction constant (``alpha0`` ... ``sigma1``, ...),
 validated (refused with the reason, old value kept).
 
     friction_estimator --ros-args --params-file config/smc_controller.yaml
+
+Cost per sample (profiled with py-spy in the 1 kHz graph): about half the busy
+time went into converting the three messages to Python objects; the sensor
+subscriptions are now ``raw=True`` (CDR bytes, read with ``struct`` by
+``common.parse_*_raw``; 3 us for a JointState, 0.6 us for a FluidPressure vs
+~10 us deserialization) with keep-last-1 QoS, and the estimate message is
+filled in place. CPU at 1 kHz: 29 % -> 16-18 %. In the realtime graph the
+controller does not wait for this estimate (``estimate_sync`` latest), so it
+runs beside the loop, not in it.
 """
 from __future__ import annotations
 

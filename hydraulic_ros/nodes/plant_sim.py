@@ -47,6 +47,25 @@ Clock modes (parameter ``clock_mode``):
 
     plant_sim --ros-args -p clock_mode:=lockstep
     smc_controller --ros-args -p use_sim_time:=true
+
+Messages per cycle: chamber_1, chamber_2, then joint_states (subscribers
+complete a sample on it); the supply pressure only every
+``sample_rate / supply_rate`` samples (``supply_rate``, default 10 Hz: it is
+constant in the model); lockstep ``/clock`` every ``clock_period`` (default
+10 ms simulated, every sample would cost a callback in each ``use_sim_time``
+node; the setpoint trajectory makes the 10 ms sampling of ``setpoint sine``
+exact enough, see smc_controller).
+
+Performance changes (loop benchmark, ``hydraulic-bench loop``; 2-core machine,
+load average 3-11 from other sessions during the measurements, so single runs
+vary a lot): the realtime thread no longer busy-waits the last 150 us of each
+period (that spin held the GIL the command callback needs and burnt a core),
+it only sleeps to the absolute deadline; messages are filled in place instead
+of being rebuilt; supply decimated; ``freeze_gc()`` after construction (full
+GC passes over rclpy/numba objects paused the process for ms);
+``$HYDRAULIC_ROS_RT_PRIORITY`` (SCHED_FIFO, set in ``main()`` before
+rclpy.init so the DDS threads inherit it). CPU at 1 kHz: 41 % -> 29 % (same
+load, A/B); see bench_loop for the loop numbers.
 """
 from __future__ import annotations
 
@@ -67,8 +86,8 @@ from .. import topics
 from ..model.plant import P1, P2, XP, XV
 from ..sim.closed_loop import TYPICAL_NOISE
 from ..sim.integrator import PlantSimulator
-from .common import (COMMAND_QOS, SENSOR_QOS, NodeStartupError, declare_parameter, float_to_stamp, make_joint_state,
-                     make_pressure, run_node)
+from .common import (COMMAND_QOS, SENSOR_QOS, NodeStartupError, apply_rt_priority_from_env, declare_parameter,
+                     float_to_stamp, freeze_gc, make_joint_state, make_pressure, run_node)
 from .parameters import accepted, declare_plant_parameters, refused, validate_plant_change
 
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # what rclpy's TimeSource subscribes with
@@ -97,7 +116,14 @@ class PlantSim(Node):
         self.watchdog_timeout = dp("watchdog_timeout", 0.05, "realtime: 0 V when no valve command within this time",
                                    low=1e-3, high=10.0, unit="s")
         self.publish_supply = dp("publish_supply", True, "publish /hydraulic/supply/pressure", read_only=True)
+        supply_rate = dp("supply_rate", 10.0, "rate of /hydraulic/supply/pressure (the supply is constant in the model; "
+                         "a sample-rate stream would cost a message per cycle)", low=0.1, high=20000.0, unit="Hz", read_only=True)
+        self._supply_every = max(1, int(round(rate / supply_rate)))
         self.run_until = dp("run_until", -1.0, "lockstep: pause at this simulated time (< 0: run forever)", low=-1.0, high=1e9, unit="s")
+        clock_period = dp("clock_period", 0.01, "lockstep: publish /clock every this much simulated time (and at 10 Hz "
+                          "wall time while waiting); each /clock costs a callback in every use_sim_time node",
+                          low=0.0, high=10.0, unit="s", read_only=True)
+        self._clock_every = max(1, int(round(clock_period * rate)))
         self.resend_timeout = dp("lockstep_resend_timeout", 0.5, "lockstep: re-publish an unanswered sample after this wall time",
                                  low=0.01, high=60.0, unit="s")
         self.latency_log = dp("latency_log", "", "realtime: write per-sample latency statistics (.npz) here on shutdown",
@@ -112,6 +138,13 @@ class PlantSim(Node):
         self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command, COMMAND_QOS)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
+
+        # reusable messages (filled in place per sample; publish() serializes synchronously)
+        self._m_js = make_joint_state(0.0, 0.0, 0.0)
+        self._m_p1 = make_pressure(0.0, 0.0, "chamber_1")
+        self._m_p2 = make_pressure(0.0, 0.0, "chamber_2")
+        self._m_ps = make_pressure(0.0, self.params["supply_pressure"], "supply")
+        self.commands = 0
 
         self._lock = threading.Lock()
         self.u = 0.0
@@ -143,6 +176,7 @@ class PlantSim(Node):
             self._thread.start()
         self.get_logger().info(f"plant_sim {self.clock_mode} at {rate:g} Hz, x_p(0) = {x0:g} m, "
                                f"watchdog {self.watchdog_timeout:g} s, noise {'on' if self.noise else 'off'}")
+        freeze_gc()
 
     # --- parameters ---------------------------------------------------------------------
     def _validate(self, params):
@@ -182,17 +216,29 @@ class PlantSim(Node):
             x_v += TYPICAL_NOISE["x_v"] * r[3]
         return x_p, p1, p2, x_v
 
-    def _publish_sample(self, stamp, meas) -> None:
+    def _publish_sample(self, stamp, meas, resend: bool = False) -> None:
+        """Pressures first, the joint state last: subscribers complete the sample on the joint state."""
         x_p, p1, p2, x_v = meas
-        self.pub_joint.publish(make_joint_state(stamp, x_p, x_v))
-        self.pub_p1.publish(make_pressure(stamp, p1, "chamber_1"))
-        self.pub_p2.publish(make_pressure(stamp, p2, "chamber_2"))
-        if self.pub_ps is not None:
-            self.pub_ps.publish(make_pressure(stamp, self.params["supply_pressure"], "supply"))
+        sec, ns = stamp.sec, stamp.nanosec
+        m = self._m_p1
+        m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(p1)
+        self.pub_p1.publish(m)
+        m = self._m_p2
+        m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(p2)
+        self.pub_p2.publish(m)
+        if self.pub_ps is not None and not resend and self.k % self._supply_every == 0:
+            m = self._m_ps
+            m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(self.params["supply_pressure"])
+            self.pub_ps.publish(m)
+        m = self._m_js
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, ns
+        m.position = [float(x_p), float(x_v)]
+        self.pub_joint.publish(m)
 
     # --- command ---------------------------------------------------------------------------
     def _on_command(self, msg: Float64) -> None:
         now_ns = time.monotonic_ns()
+        self.commands += 1
         u = float(msg.data)
         if not math.isfinite(u):
             self.get_logger().warning(f"non-finite valve command {u} refused: 0 V")
@@ -228,7 +274,8 @@ class PlantSim(Node):
         if 0.0 <= self.run_until <= self._sim_time() + 1e-9:
             return  # paused
         stamp = float_to_stamp(self._sim_time())
-        self._publish_clock()
+        if first or self.k % self._clock_every == 0:
+            self._publish_clock()
         self._last_meas = self._measure()
         self._publish_sample(stamp, self._last_meas)
         self._pending = True
@@ -238,7 +285,7 @@ class PlantSim(Node):
         self._publish_clock()
         if self._pending and time.monotonic() - self._t_published > self.resend_timeout:
             # best-effort sample (or its estimate) lost: same sample again (the state has not moved)
-            self._publish_sample(float_to_stamp(self._sim_time()), self._last_meas)
+            self._publish_sample(float_to_stamp(self._sim_time()), self._last_meas, resend=True)
             self._t_published = time.monotonic()
 
     # --- realtime -----------------------------------------------------------------------------
@@ -268,11 +315,12 @@ class PlantSim(Node):
                 self.missed += int(late)
                 t_next += late * dt_ns
             else:
+                # sleep, never spin: a busy-wait here holds the GIL that the command callback (executor
+                # thread) needs, and burns one of the two cores; the overshoot of the sleep (tens of us)
+                # shifts the sample, not the schedule (t_next is absolute)
                 rem = t_next - now
-                if rem > 200_000:
-                    time.sleep((rem - 150_000) * 1e-9)
-                while time.monotonic_ns() < t_next:
-                    pass
+                if rem > 0:
+                    time.sleep(rem * 1e-9)
             with self._lock:
                 now_s = time.monotonic()
                 if now_s - self._t_cmd > self.watchdog_timeout:
@@ -295,6 +343,7 @@ class PlantSim(Node):
         dur = ((self._t_end or time.monotonic_ns()) - (self._t_start or time.monotonic_ns())) * 1e-9
         return {"samples": int(self.k), "duration_s": dur, "missed_cycles": int(self.missed),
                 "rate_hz": self.k / dur if dur > 0 else 0.0, "latency_ns": lat, "period_s": self.dt,
+                "commands": int(self.commands),
                 "pub_ns": self._pub_ns[:n]}
 
     def destroy_node(self):
@@ -311,6 +360,7 @@ class PlantSim(Node):
 
 
 def main(args=None):
+    apply_rt_priority_from_env()
     return run_node(PlantSim, args)
 
 

@@ -11,8 +11,17 @@ controller) is matched, publishes, waits for the acknowledgement and exits;
 ``sine`` publishes ``offset + amplitude sin(omega t + phase)`` sampled at
 ``--rate`` Hz (t from the first sample, node clock: wall time, or simulated
 time with ``use_sim_time``) for ``--duration`` s and exits; the controller
-holds the last value. The controller treats every sample as a held value
-(derivatives 0), see smc_controller.
+holds the last value.
+
+``sine`` also publishes, with every sample, ``/hydraulic/setpoint_trajectory``
+(:data:`SETPOINT_TRAJECTORY`, std_msgs/Float64MultiArray, reliable, volatile,
+depth 1): ``data = [x_d, x_d', x_d'', x_d''']`` (m, m/s, m/s^2, m/s^3, the
+analytic derivatives of the sine), ``layout.dim[0].label`` =
+``stamp=SEC.NANOSEC``, the node-clock time the sample belongs to. The
+controller extrapolates it to each sensor sample while it is fresh and so
+tracks with the analytic derivatives, as the in-process simulation does; a
+plain Float64 setpoint (``step``, ``ros2 topic pub``) is held with
+derivatives 0. ``--no-trajectory`` publishes the Float64 samples only.
 
 On a ROS install a plain step also works with
 ``ros2 topic pub --once /hydraulic/setpoint std_msgs/msg/Float64 "{data: 0.07}"``.
@@ -28,7 +37,17 @@ import math
 import sys
 import time
 
+from ..topics import SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
+
 ERR = 2
+
+
+def sine_sample(opts, t: float) -> tuple[float, float, float, float]:
+    """``offset + A sin(omega t + phase)`` and its first three derivatives at t (s from the start)."""
+    a, w = opts.amplitude, opts.omega
+    ph = w * t + opts.phase
+    s, c = math.sin(ph), math.cos(ph)
+    return opts.offset + a * s, a * w * c, -a * w * w * s, -a * w * w * w * c
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     sn.add_argument("--offset", type=float, required=True, help="m")
     sn.add_argument("--duration", type=float, required=True, help="s, > 0")
     sn.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
+    sn.add_argument("--no-trajectory", action="store_true",
+                    help=f"do not publish {SETPOINT_TRAJECTORY} (derivatives); the controller then holds each sample")
     for p in (st, sn):
         p.error = ap.error  # type: ignore[method-assign]
     return ap
@@ -113,10 +134,10 @@ def _run(opts, stroke: float, ros_argv) -> int:
     from rclpy.task import Future
     from rosgraph_msgs.msg import Clock as ClockMsg
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64
+    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
     from .. import topics
-    from .common import SENSOR_QOS, SETPOINT_QOS, parse_joint_state, stamp_to_float
+    from .common import SENSOR_QOS, SETPOINT_QOS, TRAJECTORY_QOS, float_to_stamp, parse_joint_state, stamp_to_float
 
     try:
         rclpy.init(args=ros_argv)
@@ -136,7 +157,16 @@ def _run(opts, stroke: float, ros_argv) -> int:
         return pred()
 
     try:
-        if not spin_until(lambda: pub.get_subscription_count() > 0, opts.wait):
+        def matched() -> bool:
+            # the recorder of a test may match first: wait for smc_controller's reader (a step tool that
+            # exits before the controller matched loses its transient-local sample), and for every
+            # subscriber discovered so far
+            infos = node.get_subscriptions_info_by_topic(topics.SETPOINT)
+            n = pub.get_subscription_count()
+            return n > 0 and n >= len(infos) and any(i.node_name == "smc_controller" for i in infos)
+
+        spin_until(matched, opts.wait)
+        if not spin_until(lambda: pub.get_subscription_count() > 0, 0.01):
             print(f"setpoint: error: no subscriber on {topics.SETPOINT} within {opts.wait:g} s (is smc_controller running?)",
                   file=sys.stderr)
             return ERR
@@ -162,6 +192,14 @@ def _run(opts, stroke: float, ros_argv) -> int:
         sim = bool(node.get_parameter("use_sim_time").value)
         state = {"t0": None, "next": 0.0, "done": False, "n": 0}
         period = 1.0 / opts.rate
+        tpub = None
+        if not opts.no_trajectory:
+            tpub = node.create_publisher(Float64MultiArray, SETPOINT_TRAJECTORY, TRAJECTORY_QOS)
+            spin_until(lambda: tpub.get_subscription_count() > 0, min(opts.wait, 2.0))  # older controllers: none
+        traj = Float64MultiArray()
+        traj.layout.dim = [MultiArrayDimension(label="", size=4, stride=4)]
+        # realtime: stamp = node clock (system time, as the sensor stamps); t from time.monotonic()
+        wall_offset = time.time() - time.monotonic()
 
         def tick(now: float):
             if state["done"]:
@@ -174,7 +212,12 @@ def _run(opts, stroke: float, ros_argv) -> int:
             if t > opts.duration + 1e-9:
                 state["done"] = True
                 return
-            x = opts.offset + opts.amplitude * math.sin(opts.omega * t + opts.phase)
+            x, v, a, j = sine_sample(opts, t)
+            if tpub is not None:  # first: the controller holds the Float64 only when no fresh trajectory is in
+                st = float_to_stamp(now if sim else now + wall_offset)
+                traj.layout.dim[0].label = f"stamp={st.sec}.{st.nanosec:09d}"
+                traj.data = [x, v, a, j]
+                tpub.publish(traj)
             pub.publish(Float64(data=x))
             state["n"] += 1
             state["next"] = (math.floor(t / period + 1e-6) + 1) * period
@@ -190,6 +233,8 @@ def _run(opts, stroke: float, ros_argv) -> int:
         if not spin_until(lambda: state["done"], opts.duration + 3600.0 if sim else opts.duration + opts.wait):
             return ERR
         pub.wait_for_all_acked(Duration(seconds=2.0))
+        if tpub is not None:
+            tpub.wait_for_all_acked(Duration(seconds=2.0))
         node.get_logger().info(f"sine done: {state['n']} setpoints")
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0

@@ -22,13 +22,34 @@ Triggering (parameter ``trigger``):
   stamp answered exactly once, no wall-clock stale check (plant_sim's
   simulated time stands still until the answer). See plant_sim's docstring.
 
-Setpoint: the absolute piston position (m) is consumed as a held step:
-x_d' = x_d'' = x_d''' = 0 (std_msgs/Float64 carries no derivatives; the
-``setpoint sine`` command publishes the sampled sine). This costs tracking
-of a moving setpoint relative to the in-process run with the analytic sine
-(measured in ``hydraulic_ros.cli.graph_demo``). Refused with a warning, never
-used: non-finite values and values outside ``0..stroke``. Before the first
-setpoint the controller holds the first measured position.
+Setpoint: ``/hydraulic/setpoint`` (std_msgs/Float64, absolute piston
+position, m) is held with x_d' = x_d'' = x_d''' = 0. Optional
+``/hydraulic/setpoint_trajectory`` (:data:`SETPOINT_TRAJECTORY`,
+std_msgs/Float64MultiArray ``[x_d, x_d', x_d'', x_d''']`` in m, m/s, m/s^2,
+m/s^3, ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the sample; reliable,
+volatile, depth 1; published by ``setpoint sine``): while its stamp is within
+``setpoint_trajectory_timeout`` (0.1 s) of the sensor sample, the controller
+uses it, Taylor-extrapolated (third order) from its stamp to the sample's, and
+records that x_d as ``setpoint_m``; otherwise it falls back to the held
+Float64. With it the lockstep graph's sine reproduces ``simulate_closed_loop``
+with the analytic ``Sine`` to ~1.5e-6 m (test_nodes_graph); held samples cost
+about 2x the RMS error there. Refused with a warning, never used: non-finite
+values and values outside ``0..stroke``. Before the first setpoint the
+controller holds the first measured position.
+
+Estimate (``estimate_sync``): ``stamp`` waits for the friction estimate of the
+same sample (the in-process order: lockstep and timer default); ``latest``
+(default for trigger ``sample``) computes as soon as the sample's joint state
+and pressures are in, with the newest estimate if it is at most
+``estimate_max_age_periods`` (5) old (one sample old in steady state), else it
+waits for the sample's own. That takes the estimator out of the
+sensor-to-command path: two DDS hops instead of three (~130 us each here).
+
+Performance (loop benchmark): sensor and estimate subscriptions are
+``raw=True`` (CDR read with ``struct``, see common.parse_*_raw: about half the
+busy time per message was conversion to Python), keep-last-1 QoS, the command
+message is reused, ``diagnostics_decimation`` (default 1) can thin the
+diagnostics, ``freeze_gc()`` after construction. CPU at 1 kHz 47 % -> 29-33 %.
 
 Stale sensors (``sample``/``timer``): no complete sample for more than
 ``stale_timeout_periods`` periods -> 0 V, ``sensor_stale`` = 1 on the
@@ -67,7 +88,7 @@ from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain
 TRIGGERS = ("auto", "sample", "timer", "lockstep")
 ESTIMATE_SYNCS = ("auto", "stamp", "latest")
 N_DIAG = len(topics.DIAGNOSTICS_FIELDS)
-SETPOINT_TRAJECTORY = "/hydraulic/setpoint_trajectory"  # std_msgs/Float64MultiArray [x_d, x_d', x_d'', x_d''']
+SETPOINT_TRAJECTORY = topics.SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
 TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
 
 
@@ -131,8 +152,8 @@ class SmcController(Node):
         self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, self._on_p1, SENSOR_QOS_LATEST, raw=True)
         self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, SENSOR_QOS_LATEST, raw=True)
         self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS_LATEST, raw=True)
-        self.create_subscription(Float64, topics.SETPOINT, self._on_setpoint, SETPOINT_QOS)
-        self.create_subscription(Float64MultiArray, SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_QOS)
+        self._sub_sp = self.create_subscription(Float64, topics.SETPOINT, self._on_setpoint, SETPOINT_QOS)
+        self._sub_traj = self.create_subscription(Float64MultiArray, SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_QOS)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
