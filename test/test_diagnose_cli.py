@@ -30,7 +30,11 @@ def test_full_run_writes_report(tmp_path, rec, capsys):
     for k in ("validation", "baseline", "mismatch", "candidates", "verdict", "improved"):
         assert k in rep
     assert rep["verdict"]["effect"] == "valve_transport_delay"
-    assert {c["effect"] for c in rep["candidates"]} == {"valve_transport_delay", "internal_leakage"}
+    from hydraulic_ros.diagnose.effects import SHIPPED
+    assert {c["effect"] for c in rep["candidates"]} == set(SHIPPED)
+    for c in rep["candidates"]:
+        assert set(c["whiteness"]) == {"x_p", "p1", "p2", "x_v"}
+        assert "ljung_box_p" in c["whiteness"]["x_v"]["one_step"] and "max_xcorr_u" in c["whiteness"]["x_v"]["one_step"]
     assert (out / "summary.md").is_file() and (out / "residuals.png").is_file() and (out / "heldout.png").is_file()
     assert "diagnose:" in capsys.readouterr().err
 

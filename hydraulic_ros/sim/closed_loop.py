@@ -236,7 +236,7 @@ def _as_array(obj):
 
 def simulate_closed_loop(params, controller, reference, duration: float, dt: float = 1e-3, model_params=None,
                          estimator=None, initial_position: float | None = None, initial_state=None,
-                         sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 2) -> SimResult:
+                         sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 1) -> SimResult:
     """Closed-loop run of ``controller`` (SlidingModeGains / ProportionalGains) tracking ``reference``.
 
     ``params`` is the true plant, ``model_params`` the controller's model
@@ -260,7 +260,7 @@ def simulate_closed_loop(params, controller, reference, duration: float, dt: flo
 
 
 def simulate_open_loop(params, u, dt: float = 1e-3, initial_position: float = 0.05, initial_state=None,
-                       sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 2) -> SimResult:
+                       sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 1) -> SimResult:
     """Open-loop run with the valve command sequence ``u`` [V], one value per step ``dt``."""
     u = np.ascontiguousarray(u, dtype=float)
     if u.ndim != 1 or u.size == 0:
@@ -274,7 +274,7 @@ def simulate_open_loop(params, u, dt: float = 1e-3, initial_position: float = 0.
 
 
 def simulate_batch(param_sets, controller, reference, duration: float, dt: float = 1e-3, model_params=None,
-                   estimator=None, initial_position: float | None = None, n_sub: int = 2) -> np.ndarray:
+                   estimator=None, initial_position: float | None = None, n_sub: int = 1) -> np.ndarray:
     """Noise-free closed loop for many plants at once (numba prange over the variants).
     Returns (n_variants, n_steps, 3): true x_p, x_ref, u."""
     model_params = model_params or param_sets[0]

@@ -132,7 +132,7 @@ def structured_solve(M, W, b):
 
 # error weights of the embedded estimate: absolute tolerances per state
 # (x_v V, x_v' V/s, x_p m, v_p m/s, p1 Pa, p2 Pa, z m) and a relative one
-ATOL = np.array([1e-4, 1.0, 1e-8, 1e-5, 50.0, 50.0, 1e-6])
+ATOL = np.array([1e-4, 1.0, 1e-8, 3e-5, 100.0, 100.0, 1e-7])
 RTOL = 1e-4
 MIN_SUBSTEP_FRACTION = 1.0 / 16.0
 
@@ -288,7 +288,7 @@ class PlantSimulator:
     parameters is applied to the command history here.
     """
 
-    def __init__(self, params, position: float = 0.0, state=None, n_sub: int = 4, t0: float = 0.0):
+    def __init__(self, params, position: float = 0.0, state=None, n_sub: int = 1, t0: float = 0.0):
         from ..model.plant import rest_state
 
         self.params = params
