@@ -2,8 +2,15 @@
 
 Fit span = the first ``fit_fraction`` of the recording, validation = the rest
 (a different excitation in the generator's recordings). Costs are the
-concentrated Gaussian log-likelihood sum_c n log(MSE_c) of the windowed
-replay residuals; the held-out score adds a BIC penalty k log(n_eff).
+concentrated Gaussian log-likelihood of the windowed replay residuals with one
+variance per window and channel, sum_w sum_c n_w log(MSE_wc) (robust to the
+few windows where the replay itself is ill-conditioned, e.g. at stick-slip);
+the held-out score adds a BIC penalty k log(n_eff).
+
+Speed: the main parameter of each effect is fitted by a batched grid (all grid
+values replayed in one parallel kernel call) and two batched bracket
+refinements plus a parabolic step, on at most ``MAX_FIT_WINDOWS`` windows of
+the fit span; all candidates' held-out replays run in one call.
 """
 from __future__ import annotations
 
@@ -11,11 +18,11 @@ import sys
 import time
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from . import effects as effects_pkg
 from .ranking import bic, cross_correlation, ljung_box, nrmse
-from .replay import CHANNELS, SensorArtefacts, Smoothed, measured_windows, replay
+from .replay import (CHANNELS, SensorArtefacts, Smoothed, _to_measured, measured_windows, replay, replay_kernel,
+                     replay_many, start_states)
 from .residuals import balance_residuals, classify_regime, noise_levels
 
 WINDOW = 500  # samples per shooting window
@@ -23,16 +30,21 @@ SKIP = 20  # samples skipped after each re-initialisation
 MIN_DURATION = 4.0  # s
 DETECT_GAIN = 0.15  # relative held-out NRMSE improvement of a channel needed to name an effect
 DETECT_BIC = 50.0  # held-out BIC improvement needed
+DETECT_WINDOWS = 0.3  # share of held-out windows whose MSE of that channel improves by 10 % or more
 TIE = 0.15  # candidates within this fraction of the best improvement are a tie
-UNEXPLAINED_RATIO = np.array([100.0, 9.0, 9.0, 9.0])  # held-out MSE / noise variance (x_p, p1, p2, x_v) beyond the replay floor
+# "significant mismatch" relative to the replay's own error floor on clean data:
+UNEXPLAINED_MEDIAN = 4.0  # median over windows of MSE / noise variance (clean data: ~1)
+UNEXPLAINED_Q75 = 25.0  # 75th percentile over windows of MSE / (noise variance + replay floor)
 CORR_TIME = 0.02  # s, residual decorrelation time assumed for n_eff
+MAX_FIT_WINDOWS = 12  # fit-span windows used to fit a candidate (evenly spread)
+INNOVATION_STEP = 4  # one-step-ahead innovations on every 4th held-out sample
 
 
 class Diagnosis:
     """Holds a recording, its smoothed signals, windows and noise levels."""
 
-    def __init__(self, rec, params, fit_fraction=0.6, n_sub=2, log=None):
-        self.rec, self.params, self.n_sub = rec, params, n_sub
+    def __init__(self, rec, params, fit_fraction=0.6, n_sub=1, log=None, refine_fit=False):
+        self.rec, self.params, self.n_sub, self.refine_fit = rec, params, n_sub, refine_fit
         self.log = log or (lambda msg: print(msg, file=sys.stderr))
         self.sm = Smoothed(rec)
         self.sigma = noise_levels(rec)
@@ -47,6 +59,11 @@ class Diagnosis:
                              f"(needs at least {MIN_DURATION:g} s)")
         self.me_fit = measured_windows(rec, self.fit_starts, L)
         self.me_val = measured_windows(rec, self.val_starts, L)
+        nf = len(self.fit_starts)
+        sel = np.unique(np.round(np.linspace(0, nf - 1, min(nf, MAX_FIT_WINDOWS))).astype(int))
+        self.fit_sel = self.fit_starts[sel]
+        self.me_fit_sel = self.me_fit[sel]
+        self.evaluations = 0
 
     def predict(self, params, art, starts, measured):
         return replay(self.rec, self.sm, params, starts, WINDOW, art, n_sub=self.n_sub, weights=self.w,
@@ -57,6 +74,27 @@ class Diagnosis:
         pr = self.predict(params, art, starts, me)
         return (me - pr)[:, SKIP:, :], pr
 
+    def replay_cases(self, cases, starts, me, refine=True, infos=None):
+        """Predictions of several (params, artefacts) cases on the windows ``starts`` (batched)."""
+        self.evaluations += len(cases)
+        return replay_many(self.rec, self.sm, cases, starts, WINDOW, n_sub=self.n_sub,
+                           weights=self.w if refine else None, measured=me if refine else None, skip=SKIP,
+                           infos=infos)
+
+    def window_mse(self, pr, me):
+        """MSE per window and channel (after the re-initialisation skip)."""
+        return ((me - pr)[:, SKIP:, :] ** 2).mean(axis=1)
+
+    def fit_costs(self, cases):
+        """Per-window concentrated log-likelihood sum_w sum_c n log(MSE_wc) on the fit windows."""
+        prs = self.replay_cases(cases, self.fit_sel, self.me_fit_sel, refine=self.refine_fit)
+        out = []
+        for pr in prs:
+            e = self.window_mse(pr, self.me_fit_sel)
+            c = float((WINDOW - SKIP) * np.log(e / self.sigma ** 2 + 1e-12).sum())
+            out.append(c if np.isfinite(c) else np.inf)
+        return out
+
     def cost(self, params, art, which="fit"):
         r, _ = self.residual(params, art, which)
         mse = (r ** 2).mean(axis=(0, 1))
@@ -64,30 +102,46 @@ class Diagnosis:
 
 
 def fit_effect(dg, eff, channel):
-    """Grid then bounded Brent search of the main parameter on the fit span."""
+    """Batched grid, two batched bracket refinements and a parabolic step for the main parameter
+    (on the fit span). Returns (value, cost, evaluations)."""
     lo, hi = eff.bounds
     evals = {}
 
-    def f(v):
-        v = float(min(max(v, lo), hi))
-        if v not in evals:
+    def batch(vals):
+        vals = [float(min(max(v, lo), hi)) for v in vals]
+        vals = [v for v in dict.fromkeys(vals) if v not in evals]
+        cases, ok = [], []
+        for v in vals:
             try:
-                p, art = eff.apply(dg.params, v, channel)
-                evals[v] = dg.cost(p, art, "fit")[0]
+                cases.append(eff.apply(dg.params, v, channel))
+                ok.append(v)
             except Exception:  # invalid parameter set: infinitely bad
                 evals[v] = np.inf
-        return evals[v]
+        if cases:
+            try:
+                cs = dg.fit_costs(cases)
+            except Exception:
+                cs = [np.inf] * len(cases)
+            evals.update(zip(ok, cs))
 
-    grid = sorted(eff.grid)
-    vals = [f(g) for g in grid]
-    i = int(np.argmin(vals))
-    a = grid[max(i - 1, 0)]
-    b = grid[min(i + 1, len(grid) - 1)]
-    if b > a:
-        res = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": (b - a) * 5e-3, "maxiter": 9})
-        best = float(res.x) if res.fun <= vals[i] else grid[i]
-    else:
-        best = grid[i]
+    batch(sorted(eff.grid))
+    for fracs in ((0.25, 0.5), (0.5,)):
+        # points on both sides of the best value, between it and its evaluated neighbours
+        xs = sorted(evals)
+        i = int(np.argmin([evals[x] for x in xs]))
+        m, a, b = xs[i], xs[max(i - 1, 0)], xs[min(i + 1, len(xs) - 1)]
+        batch([m - f * (m - a) for f in fracs if m > a] + [m + f * (b - m) for f in fracs if b > m])
+    xs = sorted(evals)
+    i = int(np.argmin([evals[x] for x in xs]))
+    if 0 < i < len(xs) - 1 and all(np.isfinite(evals[x]) for x in xs[i - 1:i + 2]):
+        x0, x1, x2 = xs[i - 1:i + 2]
+        f0, f1, f2 = (evals[x] for x in (x0, x1, x2))
+        den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+        if abs(den) > 0:
+            xp = x1 - 0.5 * ((x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)) / den
+            if x0 < xp < x2:
+                batch([xp])
+    best = min(evals, key=evals.get)
     return best, evals[best], len(evals)
 
 
@@ -96,27 +150,49 @@ def _fit_dict(rec_val, r_val):
     return {c: nrmse(r_val[..., i], rec_val[..., i]) for i, c in enumerate(CHANNELS)}
 
 
-def _whiteness(r, u_val):
-    """Ljung-Box p-value and max residual-input cross-correlation per channel (held-out)."""
+def one_step_innovations(dg, params, art, idx):
+    """One-step-ahead innovations y_k - y_hat(k | k-1) at samples ``idx``: the model advanced one
+    sample from the state estimated at k-1 (smoothed signals, bristle observer). Array (len(idx), 4)."""
+    s = np.ascontiguousarray(np.asarray(idx) - 1, dtype=np.int64)
+    y0 = start_states(dg.sm, params, s, art)
+    out = np.zeros((len(s), 2, 4))
+    replay_kernel(params.to_array(), np.ascontiguousarray(dg.rec.u, float), s, 2, np.ascontiguousarray(y0),
+                  float(dg.rec.dt), int(dg.n_sub), out)
+    out = _to_measured(out, dg.rec, dg.sm, s, art)
+    meas = np.stack([dg.rec.x_p, dg.rec.p1, dg.rec.p2, dg.rec.x_v], axis=1)[np.asarray(idx)]
+    return meas - out[:, 1, :]
+
+
+def _whiteness(r, u_val, innov=None, u_innov=None):
+    """Per channel: Ljung-Box p-value and max |cross-correlation| with u of the one-step-ahead
+    innovations (``one_step``) and of the held-out window-replay residual (``replay``)."""
     out = {}
     for i, c in enumerate(CHANNELS):
-        x = r[..., i]
-        out[c] = {"ljung_box_p": ljung_box(x), "max_xcorr_u": cross_correlation(x, u_val)}
+        d = {"ljung_box_p": ljung_box(r[..., i]), "max_xcorr_u": cross_correlation(r[..., i], u_val)}
+        if innov is not None:
+            x = innov[:, i]
+            d = {"one_step": {"ljung_box_p": ljung_box(x, decimate=1),
+                              "max_xcorr_u": cross_correlation(x, u_innov, max_lag=25)},
+                 "replay": d, "ljung_box_p": ljung_box(x, decimate=1),
+                 "max_xcorr_u": cross_correlation(x, u_innov, max_lag=25)}
+        out[c] = d
     return out
 
 
-def mismatch_windows(dg, r_base, which_starts, me):
-    """Windows whose baseline residual exceeds the noise (and the replay floor) clearly."""
+def mismatch_windows(dg, r_base, which_starts, me, floor=None):
+    """Windows whose baseline residual exceeds the noise plus the replay's own floor clearly."""
     rows = []
     for i, c in enumerate(CHANNELS):
         e = (r_base[..., i] ** 2).mean(axis=1)  # per window
-        floor = np.median(e)
-        ratio = e / dg.sigma[i] ** 2
-        excess = np.maximum(e - dg.sigma[i] ** 2, 0.0)
+        med = np.median(e)
+        fl = floor[:, i] if floor is not None else 0.0
+        ratio = e / (dg.sigma[i] ** 2 + fl)
+        excess = np.maximum(e - dg.sigma[i] ** 2 - fl, 0.0)
         tot = excess.sum()
         if tot <= 0:
             continue
-        flagged = np.where((ratio > 4.0) & (e > 2.0 * floor) | (ratio > 25.0))[0]
+        uniform = np.median(e / dg.sigma[i] ** 2) > UNEXPLAINED_MEDIAN  # the whole recording misfits
+        flagged = np.where((ratio > 4.0) & ((e > 2.0 * med) | uniform) | (ratio > 25.0))[0]
         # merge contiguous windows
         groups = []
         for k in flagged:
@@ -135,60 +211,80 @@ def mismatch_windows(dg, r_base, which_starts, me):
     return rows
 
 
-def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
+def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None, refine_fit=False):
     """Full diagnosis of a recording; returns the report dict (design-page contract) and plot data."""
     t0 = time.perf_counter()
-    dg = Diagnosis(rec, params, fit_fraction, log=log)
+    dg = Diagnosis(rec, params, fit_fraction, log=log, refine_fit=refine_fit)
     say = dg.log
     say(f"diagnose: {rec.duration:.1f} s recording, noise x_p {dg.sigma[0]:.2g} m, p1 {dg.sigma[1]:.3g} Pa, "
         f"p2 {dg.sigma[2]:.3g} Pa, x_v {dg.sigma[3]:.2g} V")
-    n_val = (len(dg.val_starts) * (WINDOW - SKIP))
+    nwv = len(dg.val_starts)
+    n_val = nwv * (WINDOW - SKIP)
     n_eff = max(n_val * rec.dt / CORR_TIME, 10.0)
-    scale = n_eff / n_val  # BIC on the effective sample count
-
-    def held_out(p, art):
-        r, pr = dg.residual(p, art, "val")
-        mse = (r ** 2).mean(axis=(0, 1))
-        loglik = n_eff * np.log(mse / dg.sigma ** 2 + 1e-300).sum()
-        return r, pr, mse, loglik
-
-    base_art = SensorArtefacts()
-    r_b, pr_b, mse_b, ll_b = held_out(params, base_art)
-    dg.base_mse = mse_b
     me_v = dg.me_val[:, SKIP:, :]
     u_val = np.asarray(rec.u)[dg.val_starts[:, None] + np.arange(SKIP, WINDOW)[None, :]]
+    innov_idx = np.arange(dg.val_starts[0] + 1, dg.val_starts[-1] + WINDOW, INNOVATION_STEP)
+    u_innov = np.asarray(rec.u)[innov_idx - 1]
+
+    def loglik(e):
+        """sum_w sum_c n_eff_w log(MSE_wc / sigma_c^2) on the held-out windows."""
+        return float(n_eff / nwv * np.log(e / dg.sigma ** 2 + 1e-12).sum())
+
+    # baseline on every window (fit span and held-out) in one batched call, with the replay floor
+    base_art = SensorArtefacts()
+    all_starts = np.concatenate([dg.fit_starts, dg.val_starts])
+    me_all = np.concatenate([dg.me_fit, dg.me_val])
+    info = [{}]
+    pr_all = dg.replay_cases([(params, base_art)], all_starts, me_all, infos=info)[0]
+    nf = len(dg.fit_starts)
+    r_all = (me_all - pr_all)[:, SKIP:, :]
+    e_all = (r_all ** 2).mean(axis=1)
+    floor_all = info[0]["floor"]
+    pr_b, r_b = pr_all[nf:], r_all[nf:]
+    e_b = e_all[nf:]
+    dg.base_mse = (r_b ** 2).mean(axis=(0, 1))
+    dg.base_window_ratio = e_all / dg.sigma ** 2
+    dg.base_floor_ratio = e_all / (dg.sigma ** 2 + floor_all)
+    ll_b = loglik(e_b)
     base_fit = _fit_dict(me_v, r_b)
     bic_b = bic(ll_b, 0, n_eff)
     say("diagnose: baseline held-out NRMSE " + ", ".join(f"{c} {v:.3g}" for c, v in base_fit.items()))
-
-    # location: residual windows over the whole recording + balance residuals
-    r_fit_b, pr_fit_b = dg.residual(params, base_art, "fit")
-    all_starts = np.concatenate([dg.fit_starts, dg.val_starts])
-    r_all = np.concatenate([r_fit_b, r_b])
-    mism = mismatch_windows(dg, r_all, all_starts, None)
+    mism = mismatch_windows(dg, r_all, all_starts, None, floor_all)
     balances = balance_residuals(rec, dg.sm, params)
+    innov_b = one_step_innovations(dg, params, base_art, innov_idx)
 
-    cands = []
+    # fit every candidate (and sub-variant) on the fit span
+    fitted = []
     for eff in effects_pkg.load(effect_names):
-        best = None
         for ch in eff.channels:
             v, c_fit, nev = fit_effect(dg, eff, ch)
-            p, art = eff.apply(params, v, ch)
-            r, pr, mse, ll = held_out(p, art)
-            score = bic(ll, 1, n_eff)
-            fit = _fit_dict(me_v, r)
-            gain = {c: (base_fit[c] - fit[c]) / base_fit[c] if base_fit[c] > 0 else 0.0 for c in CHANNELS}
-            row = {"effect": eff.name, "kind": eff.kind,
-                   "params": ({"channel": ch} if ch else {}) | {eff.param: v},
-                   "unit": eff.unit, "fit": fit, "score": float(score), "bic_gain": float(bic_b - score),
-                   "nrmse_gain": gain, "whiteness": _whiteness(r, u_val), "evaluations": nev,
-                   "signature": eff.signature, "separating_test": eff.separating_test,
-                   "_r": r, "_pr": pr}
-            if best is None or row["score"] < best["score"]:
-                best = row
-        say(f"diagnose: {eff.name:28s} {eff.param} = {best['params'][eff.param]:.4g} {eff.unit}  "
-            f"held-out BIC gain {best['bic_gain']:.1f}, best channel gain {max(best['nrmse_gain'].values()):.1%}")
-        cands.append(best)
+            fitted.append((eff, ch, v, nev))
+    # held-out replays of all fitted candidates in one batched call
+    cases = [eff.apply(params, v, ch) for eff, ch, v, _ in fitted]
+    prs = dg.replay_cases(cases, dg.val_starts, dg.me_val) if cases else []
+    cands = {}
+    for (eff, ch, v, nev), (p, art), pr in zip(fitted, cases, prs):
+        r = (dg.me_val - pr)[:, SKIP:, :]
+        e = (r ** 2).mean(axis=1)
+        score = bic(loglik(e), 1, n_eff)
+        fit = _fit_dict(me_v, r)
+        gain = {c: (base_fit[c] - fit[c]) / base_fit[c] if base_fit[c] > 0 else 0.0 for c in CHANNELS}
+        improved = {c: float(np.mean(e[:, i] < 0.9 * e_b[:, i])) for i, c in enumerate(CHANNELS)}
+        innov = one_step_innovations(dg, p, art, innov_idx)
+        row = {"effect": eff.name, "kind": eff.kind,
+               "params": ({"channel": ch} if ch else {}) | {eff.param: v},
+               "unit": eff.unit, "fit": fit, "score": float(score), "bic_gain": float(bic_b - score),
+               "nrmse_gain": gain, "windows_improved": improved,
+               "whiteness": _whiteness(r, u_val, innov, u_innov), "evaluations": nev,
+               "signature": eff.signature, "separating_test": eff.separating_test,
+               "_r": r, "_pr": pr}
+        best = cands.get(eff.name)
+        if best is None or row["score"] < best["score"]:
+            cands[eff.name] = row
+    cands = list(cands.values())
+    for c in cands:
+        say(f"diagnose: {c['effect']:28s} {list(c['params'])[-1]} = {list(c['params'].values())[-1]:.4g} {c['unit']}  "
+            f"held-out BIC gain {c['bic_gain']:.1f}, best channel gain {max(c['nrmse_gain'].values()):.1%}")
 
     verdict, improved_row = _verdict(cands, base_fit, mism, dg, ll_b, n_eff)
     imp_fit = improved_row["fit"] if improved_row else base_fit
@@ -199,8 +295,15 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
         "validation": {"t_start": float(rec.t[dg.val_starts[0]]), "t_end": float(rec.t[dg.val_starts[-1] + WINDOW - 1])},
         "fit_span": {"t_start": float(rec.t[0]), "t_end": float(rec.t[dg.fit_starts[-1] + WINDOW - 1])},
         "method": {"window_s": WINDOW * rec.dt, "skip_s": SKIP * rec.dt, "n_eff": n_eff,
-                   "detect_nrmse_gain": DETECT_GAIN, "detect_bic": DETECT_BIC},
-        "baseline": {"fit": base_fit, "score": float(bic_b), "whiteness": _whiteness(r_b, u_val)},
+                   "fit_windows": int(len(dg.fit_sel)), "replay_evaluations": int(dg.evaluations),
+                   "detect_nrmse_gain": DETECT_GAIN, "detect_bic": DETECT_BIC, "detect_windows": DETECT_WINDOWS,
+                   "unexplained_median_ratio": UNEXPLAINED_MEDIAN, "unexplained_q75_floor_ratio": UNEXPLAINED_Q75},
+        "replay_floor": {c: {"median_window_mse_over_noise": float(np.median(dg.base_window_ratio[:, i])),
+                             "q75_window_mse_over_noise_and_floor": float(np.quantile(dg.base_floor_ratio[:, i], 0.75)),
+                             "max_window_mse_over_noise": float(dg.base_window_ratio[:, i].max())}
+                         for i, c in enumerate(CHANNELS)},
+        "baseline": {"fit": base_fit, "score": float(bic_b),
+                     "whiteness": _whiteness(r_b, u_val, innov_b, u_innov)},
         "mismatch": mism,
         "balance_residuals": balances["summary"],
         "candidates": [{k: v for k, v in c.items() if not k.startswith("_")} for c in
@@ -219,9 +322,16 @@ def _verdict(cands, base_fit, mism, dg, ll_b, n_eff):
     def strength(c):
         return max(c["nrmse_gain"].values())
 
-    good = [c for c in cands if strength(c) >= DETECT_GAIN and c["bic_gain"] >= DETECT_BIC]
-    ratio = dg.base_mse / dg.sigma ** 2  # held-out baseline MSE over the noise variance, per channel
-    significant = bool(np.any(ratio > UNEXPLAINED_RATIO))
+    def consistent(c):
+        ch = max(c["nrmse_gain"], key=c["nrmse_gain"].get)
+        return c["windows_improved"][ch] >= DETECT_WINDOWS
+
+    good = [c for c in cands if strength(c) >= DETECT_GAIN and c["bic_gain"] >= DETECT_BIC and consistent(c)]
+    # significant relative to the replay's own floor: the typical window (median) well above the noise,
+    # or a quarter of the windows far above noise plus the floor the replay shows under start-state error
+    med = np.median(dg.base_window_ratio, axis=0)
+    q75 = np.quantile(dg.base_floor_ratio, 0.75, axis=0)
+    significant = bool(np.any(med > UNEXPLAINED_MEDIAN) or np.any(q75 > UNEXPLAINED_Q75))
     if not good:
         if significant and mism:
             m = mism[0]

@@ -91,7 +91,14 @@ def generate(effects: dict | None = None, kind: str = "closed", duration: float 
                                   initial_position=x0, sensors=sm, seed=seed, n_sub=2)
         off = x0 + amp
         ph = 0.0
-        rb = simulate_closed_loop(plant, gains, Sine(rng.uniform(0.005, 0.01), rng.uniform(1.0, 2.0), ph, off),
+        plant_b = plant
+        r_drift = plant["friction_drift_rate"]
+        if r_drift:  # part 2 restarts t at 0: continue alpha*(1 + r t) from t = n1*dt
+            k = 1.0 + r_drift * n1 * dt
+            plant_b = plant.replace(alpha0=plant["alpha0"] * k, alpha1=plant["alpha1"] * k,
+                                    friction_drift_rate=r_drift / k,
+                                    friction_position_gradient=plant["friction_position_gradient"] / k)
+        rb = simulate_closed_loop(plant_b, gains, Sine(rng.uniform(0.005, 0.01), rng.uniform(1.0, 2.0), ph, off),
                                   n2 * dt, dt=dt, model_params=base, initial_state=ra.state[-1].copy(),
                                   sensors=sm, seed=seed + 7919, n_sub=2)
         ca, cb = ra.to_recording_columns(), rb.to_recording_columns()

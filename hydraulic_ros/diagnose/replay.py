@@ -71,6 +71,40 @@ def replay_kernel(P, u, starts, length, y0s, dt, n_sub, out):
                 advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
 
 
+
+@njit(cache=True, parallel=True)
+def replay_kernel_multi(Ps, u, starts, length, y0s, dt, n_sub, out):
+    """As :func:`replay_kernel` with one parameter vector per window (row of ``Ps``): several
+    parameter sets replayed in one parallel loop (a fit's grid in one call)."""
+    nw = starts.shape[0]
+    for w in prange(nw):
+        P = Ps[w]
+        d = P[IDX_VDELAY]
+        nd = int(np.floor(d / dt + 1e-9))
+        frac = d / dt - nd
+        y = y0s[w].copy()
+        work = np.zeros((5, N_STATE))
+        J = np.zeros((N_STATE, N_STATE))
+        piv = np.zeros(N_STATE, dtype=np.int64)
+        for i in range(length):
+            k = starts[w] + i
+            out[w, i, 0] = y[2]
+            out[w, i, 1] = y[4]
+            out[w, i, 2] = y[5]
+            out[w, i, 3] = y[0]
+            if i == length - 1:
+                break
+            t = k * dt
+            if d <= 0.0:
+                advance(t, y, u[k], dt, n_sub, P, work, J, piv)
+            elif frac > 1e-9:
+                n1 = max(1, int(np.ceil(n_sub * frac)))
+                advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
+                advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
+            else:
+                advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
+
+
 class Smoothed:
     """Savitzky-Golay smoothed signals and derivatives of a recording (computed once)."""
 
@@ -129,14 +163,16 @@ def start_states(sm: Smoothed, params, starts, art: SensorArtefacts, observer: b
         y[:, 6] = _quasi_static_z(sm, params, s, y, P)
         return y
     key = (P.tobytes(), art.position_lag, art.offset_p1, art.offset_p2)
-    if getattr(sm, "_z_key", None) != key:
+    cache = sm.__dict__.setdefault("_z_cache", {})
+    if key not in cache:
+        if len(cache) > 32:
+            cache.clear()
         y_first = np.array([[sm.x_v[0], sm.x_v_d[0], sm.x_p[0] + art.position_lag * sm.v_p[0], sm.v_p[0],
                              sm.p1[0] - art.offset_p1, sm.p2[0] - art.offset_p2, 0.0]])
         z0 = float(_quasi_static_z(sm, params, np.array([0]), y_first, P)[0])
-        sm._z = bristle_history(np.ascontiguousarray(sm.v_p), np.ascontiguousarray(sm.x_p + art.position_lag * sm.v_p),
-                                float(sm.dt), P, z0)
-        sm._z_key = key
-    y[:, 6] = sm._z[s]
+        cache[key] = bristle_history(np.ascontiguousarray(sm.v_p),
+                                     np.ascontiguousarray(sm.x_p + art.position_lag * sm.v_p), float(sm.dt), P, z0)
+    y[:, 6] = cache[key][s]
     return y
 
 
@@ -157,13 +193,18 @@ def _to_measured(out, rec, sm, starts, art):
 
 
 def replay(rec, sm: Smoothed, params, starts, length: int, art: SensorArtefacts = SensorArtefacts(),
-           n_sub: int = 1, weights=None, measured=None, skip: int = 20) -> np.ndarray:
+           n_sub: int = 1, weights=None, measured=None, skip: int = 20, info: dict | None = None,
+           z_sigma: float = 2e-5) -> np.ndarray:
     """Predicted measured (x_p, p1, p2, x_v) per window: array (n_windows, length, 4).
 
     With ``weights`` (1/noise std per channel) and ``measured`` windows, the
-    bristle state z of each window start is refined by one Gauss-Newton step
-    on the weighted residual (it is not observable from a quasi-static balance
-    while the piston sticks)."""
+    bristle state z of each window start (from the observer) is refined by one
+    safeguarded Gauss-Newton step on the weighted residual: a window keeps the
+    observer's z when the step does not lower its cost. ``info`` (a dict) then
+    receives ``floor``: per window and channel the mean squared change of the
+    replay under a z perturbation of ``z_sigma`` (the replay's own error floor
+    from the start-state uncertainty: large where the replay is ill-conditioned,
+    e.g. at stick-slip), and ``cost``: the weighted cost per window."""
     starts = np.ascontiguousarray(starts, dtype=np.int64)
     y0 = start_states(sm, params, starts, art)
     P = params.to_array()
@@ -171,7 +212,7 @@ def replay(rec, sm: Smoothed, params, starts, length: int, art: SensorArtefacts 
     if weights is None or measured is None:
         return _to_measured(_run(P, u, starts, length, y0, rec.dt, n_sub), rec, sm, starts, art)
     nw = len(starts)
-    dz = 2e-5
+    dz = z_sigma
     y1 = y0.copy()
     y1[:, 6] += dz
     both = _run(P, u, np.concatenate([starts, starts]), length, np.concatenate([y0, y1]), rec.dt, n_sub)
@@ -185,7 +226,71 @@ def replay(rec, sm: Smoothed, params, starts, length: int, art: SensorArtefacts 
     zmax = 1.5 * g / params["sigma0"]
     y2 = y0.copy()
     y2[:, 6] = np.clip(y0[:, 6] + step, -zmax, zmax)
-    return _to_measured(_run(P, u, starts, length, y2, rec.dt, n_sub), rec, sm, starts, art)
+    o2 = _to_measured(_run(P, u, starts, length, y2, rec.dt, n_sub), rec, sm, starts, art)
+    c0 = (r ** 2).sum(axis=(1, 2))
+    c2 = (((measured - o2) * w)[:, skip:, :] ** 2).sum(axis=(1, 2))
+    worse = c2 > c0
+    o2[worse] = o0[worse]
+    if info is not None:
+        info["floor"] = ((o1 - o0)[:, skip:, :] ** 2).mean(axis=1)
+        info["cost"] = np.minimum(c0, c2)
+    return o2
+
+
+def replay_many(rec, sm: Smoothed, cases, starts, length: int, n_sub: int = 1, weights=None, measured=None,
+                skip: int = 20, z_sigma: float = 2e-5, infos=None):
+    """:func:`replay` of several (params, SensorArtefacts) ``cases`` on the same windows, batched into
+    one parallel kernel call per stage (better load balance than one call per case). Returns a list
+    of predictions; ``infos`` (a list of dicts, or None) receives each case's ``floor`` and ``cost``."""
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
+    nw, nc = len(starts), len(cases)
+    u = np.ascontiguousarray(rec.u, float)
+    Ps = np.stack([p.to_array() for p, _ in cases])
+    y0 = np.concatenate([start_states(sm, p, starts, a) for p, a in cases])
+    st = np.tile(starts, nc)
+    Pw = np.repeat(Ps, nw, axis=0)
+
+    def run(Pw, st, y):
+        out = np.zeros((len(st), length, 4))
+        replay_kernel_multi(np.ascontiguousarray(Pw), u, np.ascontiguousarray(st), int(length),
+                            np.ascontiguousarray(y), float(rec.dt), int(n_sub), out)
+        return out
+
+    def meas(out, c):
+        return _to_measured(out[c * nw:(c + 1) * nw].copy(), rec, sm, starts, cases[c][1])
+
+    if weights is None or measured is None:
+        out = run(Pw, st, y0)
+        return [meas(out, c) for c in range(nc)]
+    y1 = y0.copy()
+    y1[:, 6] += z_sigma
+    both = run(np.concatenate([Pw, Pw]), np.concatenate([st, st]), np.concatenate([y0, y1]))
+    w = np.asarray(weights)[None, None, :]
+    y2 = y0.copy()
+    o0s, o1s = [], []
+    for c, (p, _) in enumerate(cases):
+        o0 = meas(both, c)
+        o1 = _to_measured(both[(nc + c) * nw:(nc + c + 1) * nw].copy(), rec, sm, starts, cases[c][1])
+        r = ((measured - o0) * w)[:, skip:, :]
+        jac = ((o1 - o0) / z_sigma * w)[:, skip:, :]
+        step = (jac * r).sum(axis=(1, 2)) / np.maximum((jac * jac).sum(axis=(1, 2)), 1e-300)
+        zmax = 1.5 * (p["alpha0"] + p["alpha1"]) / p["sigma0"]
+        y2[c * nw:(c + 1) * nw, 6] = np.clip(y0[c * nw:(c + 1) * nw, 6] + step, -zmax, zmax)
+        o0s.append(o0)
+        o1s.append(o1)
+    o2all = run(Pw, st, y2)
+    res = []
+    for c in range(nc):
+        o0, o1, o2 = o0s[c], o1s[c], meas(o2all, c)
+        c0 = (((measured - o0) * w)[:, skip:, :] ** 2).sum(axis=(1, 2))
+        c2 = (((measured - o2) * w)[:, skip:, :] ** 2).sum(axis=(1, 2))
+        worse = c2 > c0
+        o2[worse] = o0[worse]
+        if infos is not None:
+            infos[c]["floor"] = ((o1 - o0)[:, skip:, :] ** 2).mean(axis=1)
+            infos[c]["cost"] = np.minimum(c0, c2)
+        res.append(o2)
+    return res
 
 
 def measured_windows(rec, starts, length: int) -> np.ndarray:

@@ -40,10 +40,19 @@ def summary_text(rep: dict) -> str:
     for m in rep["mismatch"][:10]:
         a, b = (m.get("t_start"), m.get("t_end")) if "t_start" in m else (m.get("f_start_hz"), m.get("f_end_hz"))
         lines.append(f"- {m['channel']}: {a:.3g}-{b:.3g} ({m['regime']}), share {m['share']:.0%}")
-    lines += ["", "## Candidates (best first)", "", "| effect | parameters | held-out score | BIC gain |", "|---|---|---|---|"]
+    fl = rep.get("replay_floor")
+    if fl:
+        lines += ["", "Replay error floor of the baseline (median window MSE over the noise variance): " +
+                  ", ".join(f"{c} {d['median_window_mse_over_noise']:.2g}" for c, d in fl.items()) + "."]
+    lines += ["", "## Candidates (best first)", "",
+              "| effect | parameters | held-out score | BIC gain | one-step innovations: Ljung-Box p / max xcorr(u) |",
+              "|---|---|---|---|---|"]
     for c in rep["candidates"]:
         ps = ", ".join(f"{k} = {x:.4g}" if isinstance(x, float) else f"{k} = {x}" for k, x in c["params"].items())
-        lines.append(f"| {c['effect']} | {ps} | {c['score']:.1f} | {c.get('bic_gain', 0):.1f} |")
+        wh = c.get("whiteness", {})
+        ws = "; ".join(f"{ch} {d.get('ljung_box_p', float('nan')):.2g}/{d.get('max_xcorr_u', float('nan')):.2f}"
+                       for ch, d in wh.items()) if wh else "-"
+        lines.append(f"| {c['effect']} | {ps} | {c['score']:.1f} | {c.get('bic_gain', 0):.1f} | {ws} |")
     return "\n".join(lines) + "\n"
 
 

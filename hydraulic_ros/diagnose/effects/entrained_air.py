@@ -1,4 +1,7 @@
-"""entrained_air: 1/beta_e = 1/beta + a/(p + p_atm) (``air_fraction``, volume fraction at atmosphere)."""
+"""entrained_air: 1/beta_e = 1/beta + a/(p + p_atm) (``air_fraction``, volume fraction at atmosphere).
+
+Proven (test/test_diagnose_effects.py): closed loop, air_fraction 0.1 (beta_e
+about 20 % low at mid pressure) and 0.3."""
 from .base import Effect, plant_param
 
 EFFECT = Effect(

@@ -1,4 +1,8 @@
-"""position_dependent_friction: alpha0, alpha1 scaled by 1 + g (x_p - L/2) (``friction_position_gradient``, 1/m)."""
+"""position_dependent_friction: alpha0, alpha1 scaled by 1 + g (x_p - L/2) (``friction_position_gradient``, 1/m).
+
+Proven (test/test_diagnose_effects.py): closed loop (the sliding-mode law
+and friction estimator absorb it in the tracking error), gradient 3 and 8 1/m
+(friction 10-30 % off in the lower part of the stroke used)."""
 from .base import Effect, plant_param
 
 EFFECT = Effect(

@@ -1,4 +1,8 @@
-"""valve_asymmetry: flow gain for x_v < 0 over that for x_v > 0 (plant extension ``asymmetry_ratio``)."""
+"""valve_asymmetry: flow gain for x_v < 0 over that for x_v > 0 (plant extension ``asymmetry_ratio``).
+
+Proven (test/test_diagnose_effects.py): closed loop (the controller
+compensates the gain difference with a larger negative spool opening), ratio
+0.7 and 1.4; regime: moving down."""
 from .base import Effect, plant_param
 
 EFFECT = Effect(

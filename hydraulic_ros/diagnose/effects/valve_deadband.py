@@ -1,4 +1,8 @@
-"""valve_deadband: spool overlap, no flow while |x_v| < width (plant extension ``deadband_width``)."""
+"""valve_deadband: spool overlap, no flow while |x_v| < width (plant extension ``deadband_width``).
+
+Proven (test/test_diagnose_effects.py): closed loop (the controller pushes the
+spool through the overlap, the tracking error stays small), 0.1 V and 0.3 V;
+regime: spool near zero."""
 from .base import Effect, plant_param
 
 EFFECT = Effect(
