@@ -26,18 +26,25 @@ def test_killed_controller_watchdog_zeroes_valve(tmp_path):
             js = h.collect(JointState, topics.JOINT_STATES, SENSOR_QOS)
             dg = h.collect(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, SENSOR_QOS)
             sp = h.node.create_publisher(Float64, topics.SETPOINT, SETPOINT_QOS)
-            assert h.spin_until(lambda: len(dg) > 20, 30), ctl.output()
+            assert h.spin_until(lambda: len(dg) > 20 and len(js) > 20, 30), ctl.output()
             assert h.wait_for_subscribers(sp)
             sp.publish(Float64(data=0.14))
-            assert h.spin_until(lambda: abs(js[-1][1].position[1]) > 1.0, 5), "valve never opened"
+            assert h.spin_until(lambda: len(js) > 0 and abs(js[-1][1].position[1]) > 1.0, 5), "valve never opened"
             t_kill = time.monotonic()
+            t_kill_wall = time.time()  # plant_sim stamps its samples with the (wall) ROS clock
             ctl.proc.send_signal(signal.SIGKILL)
-            assert h.spin_until(lambda: js[-1][0] > t_kill and abs(js[-1][1].position[1]) < 0.05, 2.0)
-            t_zero = next(tm for tm, m in js if tm > t_kill and abs(m.position[1]) < 0.05)
+
+            def stamp(m):
+                return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+            assert h.spin_until(lambda: js[-1][0] > t_kill and abs(js[-1][1].position[1]) < 0.05, 2.0), (
+                [round(m.position[1], 3) for _, m in js[-5:]], len(js.since(t_kill)), procs[0].output()[-1500:])
+            # judged on the plant's own sample stamps, so a slow test process cannot inflate it
+            t_zero = next(stamp(m) for _, m in js if stamp(m) > t_kill_wall and abs(m.position[1]) < 0.05)
             # watchdog 50 ms + valve lag (two ~0.5 ms poles) + delivery
-            assert t_zero - t_kill < 0.05 + 0.04, t_zero - t_kill
+            assert t_zero - t_kill_wall < 0.05 + 0.04, t_zero - t_kill_wall
             h.spin_for(0.2)
-            assert all(abs(m.position[1]) < 0.05 for m in js.since(t_zero + 0.02))
+            assert all(abs(m.position[1]) < 0.05 for _, m in js if stamp(m) > t_zero + 0.02)
         assert procs[0].wait_for_output("watchdog", 2)
     finally:
         stop_all(procs)

@@ -59,6 +59,9 @@ def test_default_graph_goes_to_setpoint_and_stops_cleanly(tmp_path):
         time.sleep(0.5)
         assert not any(_alive(p) for p in pids), "a node outlived hydraulic-launch"
         assert "Traceback" not in text
+        for name in ("plant_sim", "friction_estimator", "smc_controller"):  # clean shutdown on SIGINT
+            log = (tmp_path / f"{name}.log").read_text()
+            assert "Traceback" not in log and "Exception in" not in log, log[-2000:]
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)  # stops the nodes; then make sure

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 from typing import Callable, Mapping
 
@@ -171,8 +172,21 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
         if a == "--params-file" and not os.path.isfile(argv[i + 1]):
             print(f"{prog}: error: --params-file {argv[i + 1]} does not exist", file=sys.stderr)
             return 2
+    # rclpy's own signal handler shuts the context down at once, under a callback
+    # that may be publishing ("publisher's context is invalid" tracebacks). Ours only
+    # sets a flag: the spin loop below returns within 0.1 s, the node is destroyed
+    # (threads stopped, 0 V sent) while the context is still valid, then rclpy shuts down.
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {"flag": False}
+
+    def _on_signal(_sig, _frame):
+        stop["flag"] = True
+
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, _on_signal)
     except Exception as exc:  # noqa: BLE001 - RCLError for malformed --ros-args
         print(f"{prog}: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return 2
@@ -192,8 +206,8 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
                 # EventsExecutor.spin() and spin_until_future_complete() without a timeout
                 # busy-loop without dispatching in rclpy 9.1.2 (PyPI wheels); with a finite
                 # timeout they work, and a signal shuts the context down and wakes them.
-                while rclpy.ok():
-                    executor.spin_until_future_complete(never, timeout_sec=3600.0)
+                while rclpy.ok() and not stop["flag"]:
+                    executor.spin_until_future_complete(never, timeout_sec=0.1)
             except (KeyboardInterrupt, ExternalShutdownException):
                 pass
             finally:

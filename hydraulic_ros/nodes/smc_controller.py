@@ -38,8 +38,8 @@ values and values outside ``0..stroke``. Before the first setpoint the
 controller holds the first measured position.
 
 Estimate (``estimate_sync``): ``stamp`` waits for the friction estimate of the
-same sample (the in-process order: lockstep and timer default); ``latest``
-(default for trigger ``sample``) computes as soon as the sample's joint state
+same sample (the in-process order; the default, ``auto``); ``latest``
+(opt-in; forced for trigger ``timer``) computes as soon as the sample's joint state
 and pressures are in, with the newest estimate if it is at most
 ``estimate_max_age_periods`` (5) old (one sample old in steady state), else it
 waits for the sample's own. That takes the estimator out of the
@@ -125,12 +125,15 @@ class SmcController(Node):
             trig = "lockstep" if self.get_parameter("use_sim_time").value else "sample"
         self.trigger = trig
         sync = dp("estimate_sync", "auto", "stamp (wait for the friction estimate of the same sample: the in-process "
-                  "order), latest (compute on the sensor sample with the newest estimate, one DDS hop less), auto "
-                  "(latest for trigger sample, else stamp)", read_only=True)
+                  "order), latest (compute on the sensor sample with the newest estimate, one DDS hop less, but the "
+                  "older estimate can make the boundary layer chatter), auto (= stamp)", read_only=True)
         if sync not in ESTIMATE_SYNCS:
             raise NodeStartupError(f"parameter estimate_sync: '{sync}' unknown; allowed: {', '.join(ESTIMATE_SYNCS)}")
         if sync == "auto":
-            sync = "latest" if trig == "sample" else "stamp"
+            # "latest" pairs the sample with an estimate one or more periods old; with
+            # K/eps = 1e4 1/s that delay turns the boundary layer into a +-10 V limit
+            # cycle (measured: the piston stuck 2 mm short of a step). Consistency first.
+            sync = "stamp"
         if trig == "timer":
             sync = "latest"
         self.estimate_sync = sync
