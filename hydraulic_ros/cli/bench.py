@@ -68,13 +68,15 @@ def main_impl(argv=None) -> int:
     ap.add_argument("what", choices=["sim", "loop", "diagnose"])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20)")
+    ap.add_argument("--estimate-sync", choices=["stamp", "latest"], default="stamp",
+                    help="loop: controller waits for the estimate of the same sample (stamp) or uses the newest (latest)")
     args = ap.parse_args(argv)
     if args.what == "sim":
         res = bench_sim(args.duration or 10.0)
     elif args.what == "loop":
         from .bench_loop import run_loop_benchmark
 
-        res = run_loop_benchmark(duration_s=args.duration or 20.0)
+        res = run_loop_benchmark(duration_s=args.duration or 20.0, estimate_sync=args.estimate_sync)
     else:
         from .bench_diagnose import run_diagnose_benchmark
 
