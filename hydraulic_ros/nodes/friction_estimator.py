@@ -88,7 +88,36 @@ def make_estimate(stamp, est, msg: JointState | None = None) -> JointState:
     return msg
 
 
-class FrictionEstimatorNode(Node):
+class RawSensorInput:
+    """Raw-CDR callbacks for the joint state and both chamber pressures (shared by
+    the estimator and the controller); each calls ``self._on_part(kind, (sec, ns), value)``
+    with kind ``js`` (x_p), ``p1`` or ``p2``. The class sets ``_js_names = None``."""
+
+    def _on_js(self, b) -> None:
+        try:
+            sec, ns, names, pos, _, _ = parse_joint_state_raw(b)
+            if names != self._js_names:
+                self._js_index = names.index(topics.PISTON_JOINT)
+                names.index(topics.SPOOL_JOINT)
+                self._js_names = names
+            x_p = pos[self._js_index]
+        except (ValueError, IndexError, struct.error):
+            self._js_names = None
+            self.get_logger().warning(f"joint state without {topics.PISTON_JOINT}/{topics.SPOOL_JOINT} positions ignored",
+                                      throttle_duration_sec=5.0)
+            return
+        self._on_part("js", (sec, ns), x_p)
+
+    def _on_p1(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._on_part("p1", (sec, ns), pa)
+
+    def _on_p2(self, b) -> None:
+        sec, ns, pa = parse_pressure_raw(b)
+        self._on_part("p2", (sec, ns), pa)
+
+
+class FrictionEstimatorNode(RawSensorInput, Node):
     PROGRAM = "friction_estimator"
 
     def __init__(self, **node_kwargs):
@@ -163,30 +192,7 @@ class FrictionEstimatorNode(Node):
             self.get_logger().info(f"{p.name} set to {p.value}")
 
     # --- samples ----------------------------------------------------------------------
-    def _on_js(self, b) -> None:
-        try:
-            sec, ns, names, pos, _, _ = parse_joint_state_raw(b)
-            if names != self._js_names:
-                self._js_index = names.index(topics.PISTON_JOINT)
-                names.index(topics.SPOOL_JOINT)
-                self._js_names = names
-            x_p = pos[self._js_index]
-        except (ValueError, IndexError, struct.error):
-            self._js_names = None
-            self.get_logger().warning(f"joint state without {topics.PISTON_JOINT}/{topics.SPOOL_JOINT} positions ignored",
-                                      throttle_duration_sec=5.0)
-            return
-        self._add("js", (sec, ns), x_p)
-
-    def _on_p1(self, b) -> None:
-        sec, ns, pa = parse_pressure_raw(b)
-        self._add("p1", (sec, ns), pa)
-
-    def _on_p2(self, b) -> None:
-        sec, ns, pa = parse_pressure_raw(b)
-        self._add("p2", (sec, ns), pa)
-
-    def _add(self, kind, key, value) -> None:
+    def _on_part(self, kind, key, value) -> None:
         if key == self._last_key:
             if kind == "js" and self._last_msg is not None:
                 self.pub.publish(self._last_msg)  # a re-sent sample: same estimate again

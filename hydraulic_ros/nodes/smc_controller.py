@@ -81,7 +81,7 @@ from ..control.sliding_mode import GainError
 from .common import (COMMAND_QOS, SENSOR_QOS, SENSOR_QOS_LATEST, SETPOINT_QOS, TRAJECTORY_QOS, NodeStartupError,
                      apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw, parse_pressure_raw,
                      run_node)
-from .friction_estimator import SampleAssembler
+from .friction_estimator import RawSensorInput, SampleAssembler
 from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain_parameters, declare_plant_parameters,
                          gains_from, refused, validate_plant_change)
 
@@ -104,7 +104,7 @@ def trajectory_stamp(msg) -> float | None:
     return None
 
 
-class SmcController(Node):
+class SmcController(RawSensorInput, Node):
     PROGRAM = "smc_controller"
 
     def __init__(self, **node_kwargs):
@@ -234,29 +234,6 @@ class SmcController(Node):
                                       f"finite values and x_d inside the stroke 0..{L:g} m", throttle_duration_sec=2.0)
             return
         self.trajectory = (t, float(d[0]), float(d[1]), float(d[2]), float(d[3]))
-
-    def _on_js(self, b) -> None:
-        try:
-            sec, ns, names, pos, _, _ = parse_joint_state_raw(b)
-            if names != self._js_names:
-                self._js_index = names.index(topics.PISTON_JOINT)
-                names.index(topics.SPOOL_JOINT)
-                self._js_names = names
-            x_p = pos[self._js_index]
-        except (ValueError, IndexError, struct.error):
-            self._js_names = None
-            self.get_logger().warning(f"joint state without {topics.PISTON_JOINT}/{topics.SPOOL_JOINT} positions ignored",
-                                      throttle_duration_sec=5.0)
-            return
-        self._on_part("js", (sec, ns), x_p)
-
-    def _on_p1(self, b) -> None:
-        sec, ns, pa = parse_pressure_raw(b)
-        self._on_part("p1", (sec, ns), pa)
-
-    def _on_p2(self, b) -> None:
-        sec, ns, pa = parse_pressure_raw(b)
-        self._on_part("p2", (sec, ns), pa)
 
     def _on_estimate(self, b) -> None:
         try:
