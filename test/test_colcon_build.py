@@ -7,16 +7,16 @@ import shutil
 import subprocess
 import sys
 
-import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COLCON = os.path.join(os.path.dirname(sys.executable), "colcon")
 EXECUTABLES = ("plant_sim", "hardware_bridge", "friction_estimator", "smc_controller", "setpoint", "device_emulator",
-               "hydraulic-launch", "hydraulic-param", "hydraulic-demo", "hydraulic-bench")
+               "hydraulic-launch", "hydraulic-param", "hydraulic-demo", "hydraulic-bench", "hydraulic-identify",
+               "hydraulic-diagnose", "hydraulic-record")
 
 
-@pytest.mark.skipif(not os.path.exists(COLCON), reason="colcon not installed in this environment")
 def test_colcon_build_installs_executables_and_ament_marker(tmp_path):
+    assert os.path.exists(COLCON), "colcon not installed (make test installs colcon-core and colcon-ros)"
     src = tmp_path / "src" / "hydraulic_ros"
     src.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".numba_cache")

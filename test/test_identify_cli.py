@@ -1,5 +1,4 @@
 """``hydraulic-identify`` failure cases: one line on stderr, exit 2, nothing written."""
-import numpy as np
 import pytest
 
 from hydraulic_ros.cli.identify import main

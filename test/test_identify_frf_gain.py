@@ -50,7 +50,6 @@ def test_piston_gain_step_and_pulse_recordings(tmp_path, capsys):
     k_step, k_pulse = r.estimates["K_1"].value, r.estimates["K_2"].value
     v_true = np.mean(step.truth["v_p"][-300:])
     assert k_step == pytest.approx(v_true * LVDT_VOLTS_PER_METRE / 8.0, rel=0.02)
-    dx = step.truth["x_p"]  # noqa: F841
     dx_pulse = pulse.truth["x_p"][-1] - pulse.truth["x_p"][0]
     assert k_pulse == pytest.approx(dx_pulse * LVDT_VOLTS_PER_METRE / (8.0 * 0.4), rel=0.02)
     assert 0.15 < k_step < 0.3 and 0.1 < k_pulse < 0.3

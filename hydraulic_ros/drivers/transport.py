@@ -12,7 +12,7 @@ import math
 import select
 import socket
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from . import protocol as proto
 from .calibration import Calibration, counts_to_volts, dac_to_volts, volts_to_dac

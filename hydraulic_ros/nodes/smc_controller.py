@@ -79,7 +79,7 @@ from .. import topics
 from ..control.runtime import ControllerCore, FrictionEstimate
 from ..control.sliding_mode import GainError
 from .common import (COMMAND_QOS, SENSOR_QOS, SENSOR_QOS_LATEST, SETPOINT_QOS, TRAJECTORY_QOS, NodeStartupError,
-                     apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw, parse_pressure_raw,
+                     apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw,
                      run_node)
 from .friction_estimator import RawSensorInput, SampleAssembler
 from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain_parameters, declare_plant_parameters,

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from ..control.estimators import FE_F, FE_V, FE_ZDOT, N_FE, estimator_config, friction_estimator_step
 from ..control.references import REF_START, reference_eval
 from ..control.sliding_mode import CO_U, N_CO, control_law
-from ..model.plant import P1, P2, XP, XV, plant_jacobian, plant_rhs, rest_state
+from ..model.plant import P1, P2, XP, plant_jacobian, plant_rhs, rest_state
 
 # absolute tolerances per state (x_v, x_v', x_p, v_p, p1, p2, z)
 REFERENCE_ATOL = np.array([1e-9, 1e-6, 1e-11, 1e-10, 1e-4, 1e-4, 1e-11])

@@ -14,8 +14,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..control.proportional import ProportionalGains
 from ..control.references import Sine, Step
 from ..control.sliding_mode import SlidingModeGains
