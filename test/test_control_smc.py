@@ -64,3 +64,24 @@ def test_smc_beats_proportional_when_friction_differs(params):
         assert c.smc_rms_error_m < c.p_rms_error_m
     for c in cases:
         assert c.meets or c.why.startswith("physics")
+
+
+def test_estimate_catch_up_equals_waiting(params):
+    """smc_controller's estimate_sync catchup: restoring a published estimate and stepping
+    over the following samples gives the estimator's own result for the newest sample."""
+    from hydraulic_ros.control.runtime import FrictionEstimatorCore
+
+    r, _ = tr.run_step(params, tr.STEP_GAINS_1KHZ, 1.2)
+    samples = list(zip(r["x_p"], r["p1"], r["p2"]))
+    ref = FrictionEstimatorCore(params)
+    published = [ref.update(*s) for s in samples]
+    other = FrictionEstimatorCore(params)
+    for k in (50, 700, 1000, 1150):  # at rest, accelerating, arriving, settling
+        for lag in (1, 3):
+            other.restore(published[k - lag], *samples[k - lag])
+            for j in range(k - lag + 1, k + 1):
+                got = other.update(*samples[j])
+            want = published[k]
+            assert got.velocity == pytest.approx(want.velocity, rel=1e-9, abs=1e-12)
+            assert got.friction == pytest.approx(want.friction, rel=1e-9, abs=1e-9)
+            assert got.bristle == pytest.approx(want.bristle, rel=1e-9, abs=1e-15)

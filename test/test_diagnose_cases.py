@@ -23,6 +23,7 @@ def _run(effects, kind="closed", seed=2, duration=10.0, names=None):
 @pytest.mark.parametrize("name,value,seed", [
     ("valve_transport_delay", 5e-4, 2), ("valve_transport_delay", 2e-3, 3),
     ("internal_leakage", 5e-12, 2), ("internal_leakage", 2e-11, 3),
+    ("sensor_lag", 5e-3, 2), ("sensor_lag", 1.5e-2, 2),
 ])
 def test_concealed_effect_found(name, value, seed):
     rep = _run({name: value}, seed=seed)

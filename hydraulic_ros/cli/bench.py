@@ -68,7 +68,7 @@ def main_impl(argv=None) -> int:
     ap.add_argument("what", choices=["sim", "loop", "diagnose"])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20)")
-    ap.add_argument("--estimate-sync", choices=["stamp", "latest"], default="stamp",
+    ap.add_argument("--estimate-sync", choices=["stamp", "latest", "catchup"], default="catchup",
                     help="loop: controller waits for the estimate of the same sample (stamp) or uses the newest (latest)")
     args = ap.parse_args(argv)
     if args.what == "sim":

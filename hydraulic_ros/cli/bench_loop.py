@@ -52,7 +52,7 @@ def _policy(pid: int) -> str:
 
 
 def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigger: str = "sample",
-                       warmup_s: float = 2.0, rt_priority: int | None = None, estimate_sync: str = "stamp") -> dict:
+                       warmup_s: float = 2.0, rt_priority: int | None = None, estimate_sync: str = "catchup") -> dict:
     """``rt_priority``: SCHED_FIFO priority of the three node processes (default: $HYDRAULIC_ROS_RT_PRIORITY,
     else 50; 0 = normal scheduling). Reported in the JSON with the policy the processes actually got."""
     from .graph_demo import Proc, stop_all

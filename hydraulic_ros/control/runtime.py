@@ -10,8 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.parameters import IDX_AREA1, IDX_AREA2, IDX_G, IDX_M
 from .estimators import (
-    FE_F, FE_F_LUGRE, FE_V, FE_X, FE_Z, FE_ZDOT, N_FE, estimator_config, friction_estimator_step,
+    FE_A, FE_F, FE_F_LUGRE, FE_INIT, FE_V, FE_X, FE_XPREV, FE_Z, FE_ZDOT, N_FE, estimator_config,
+    friction_estimator_step,
 )
 from .proportional import ProportionalGains
 from .references import reference_eval
@@ -58,6 +60,18 @@ class FrictionEstimatorCore:
 
     def reset(self) -> None:
         self.state[:] = 0.0
+
+    def restore(self, estimate: FrictionEstimate, x_p: float, p1: float, p2: float) -> None:
+        """Set the state to that of a published ``estimate`` of the sample (x_p, p1, p2) it
+        answered, so that :meth:`update` continues exactly as the publishing estimator would
+        (the controller's ``estimate_sync: catchup``)."""
+        st = self.state
+        st[:] = 0.0
+        st[FE_X], st[FE_V], st[FE_Z], st[FE_ZDOT] = estimate.position, estimate.velocity, estimate.bristle, estimate.bristle_rate
+        st[FE_F], st[FE_F_LUGRE], st[FE_XPREV], st[FE_INIT] = estimate.friction, estimate.friction_lugre, x_p, 1.0
+        P = self.P
+        drive = p1 * P[IDX_AREA1] - p2 * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
+        st[FE_A] = (drive - estimate.friction) / P[IDX_M]
 
     def update(self, x_p: float, p1: float, p2: float) -> FrictionEstimate:
         friction_estimator_step(self.state, float(x_p), float(p1), float(p2), self.dt, self.P, self.cfg)

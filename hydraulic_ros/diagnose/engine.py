@@ -38,12 +38,28 @@ UNEXPLAINED_Q75 = 25.0  # 75th percentile over windows of MSE / (noise variance 
 CORR_TIME = 0.02  # s, residual decorrelation time assumed for n_eff
 MAX_FIT_WINDOWS = 12  # fit-span windows used to fit a candidate (evenly spread)
 INNOVATION_STEP = 4  # one-step-ahead innovations on every 4th held-out sample
+START_SHIFT = 100  # samples: a window start moves forward by up to this to the quietest sample
+
+
+def quiet_starts(sm, starts, ends, shift=START_SHIFT):
+    """Move each window start forward (by < ``shift`` samples, staying within ``ends``) to the sample
+    where the spool and the chamber pressures change least (normalised |x_v'| + |p1'| + |p2'|): a start
+    inside a fast command swing gets poor start states (pressures, spool rate) that the replay
+    integrates into a position offset over the whole window."""
+    q = np.zeros_like(sm.x_v_d)
+    for sig in (sm.x_v_d, np.gradient(sm.p1), np.gradient(sm.p2)):
+        q += np.abs(sig) / (np.median(np.abs(sig)) + 1e-300)
+    out = []
+    for s, e in zip(starts, ends):
+        k = int(min(shift, e - s - WINDOW + 1))
+        out.append(s + int(np.argmin(q[s:s + k])) if k > 1 else s)
+    return np.asarray(out, dtype=np.int64)
 
 
 class Diagnosis:
     """Holds a recording, its smoothed signals, windows and noise levels."""
 
-    def __init__(self, rec, params, fit_fraction=0.6, n_sub=1, log=None, refine_fit=False):
+    def __init__(self, rec, params, fit_fraction=0.6, n_sub=1, log=None, refine_fit=False, quiet=True):
         self.rec, self.params, self.n_sub, self.refine_fit = rec, params, n_sub, refine_fit
         self.log = log or (lambda msg: print(msg, file=sys.stderr))
         self.sm = Smoothed(rec)
@@ -54,6 +70,9 @@ class Diagnosis:
         self.n_fit = int(fit_fraction * n)
         self.fit_starts = np.arange(0, self.n_fit - L + 1, L)
         self.val_starts = np.arange(self.n_fit, n - L + 1, L)
+        if quiet:
+            self.fit_starts = quiet_starts(self.sm, self.fit_starts, np.minimum(self.fit_starts + 2 * L, self.n_fit))
+            self.val_starts = quiet_starts(self.sm, self.val_starts, np.minimum(self.val_starts + 2 * L, n))
         if len(self.fit_starts) < 2 or len(self.val_starts) < 2:
             raise ValueError(f"recording is {rec.duration:.2f} s: too short for fit and validation "
                              f"(needs at least {MIN_DURATION:g} s)")

@@ -38,7 +38,11 @@ values and values outside ``0..stroke``. Before the first setpoint the
 controller holds the first measured position.
 
 Estimate (``estimate_sync``): ``stamp`` waits for the friction estimate of the
-same sample (the in-process order; the default, ``auto``); ``latest``
+same sample (the in-process order; default in lockstep); ``catchup`` (default
+for trigger ``sample``) takes the newest published estimate and advances it to
+the current sample with the estimator's own numba step over the buffered
+samples (the same numbers as waiting, one DDS hop less; it uses the estimator
+settings of ``config/smc_controller.yaml``); ``latest``
 (opt-in; forced for trigger ``timer``) computes as soon as the sample's joint state
 and pressures are in, with the newest estimate if it is at most
 ``estimate_max_age_periods`` (5) old (one sample old in steady state), else it
@@ -69,6 +73,7 @@ from __future__ import annotations
 import math
 import struct
 import time
+from collections import OrderedDict
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -76,7 +81,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from .. import topics
-from ..control.runtime import ControllerCore, FrictionEstimate
+from ..control.runtime import ControllerCore, FrictionEstimate, FrictionEstimatorCore
 from ..control.sliding_mode import GainError
 from .common import (COMMAND_QOS, SENSOR_QOS, SENSOR_QOS_LATEST, SETPOINT_QOS, TRAJECTORY_QOS, NodeStartupError,
                      apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw,
@@ -86,7 +91,7 @@ from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain
                          gains_from, refused, validate_plant_change)
 
 TRIGGERS = ("auto", "sample", "timer", "lockstep")
-ESTIMATE_SYNCS = ("auto", "stamp", "latest")
+ESTIMATE_SYNCS = ("auto", "stamp", "latest", "catchup")
 N_DIAG = len(topics.DIAGNOSTICS_FIELDS)
 SETPOINT_TRAJECTORY = topics.SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
 TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
@@ -126,14 +131,18 @@ class SmcController(RawSensorInput, Node):
         self.trigger = trig
         sync = dp("estimate_sync", "auto", "stamp (wait for the friction estimate of the same sample: the in-process "
                   "order), latest (compute on the sensor sample with the newest estimate, one DDS hop less, but the "
-                  "older estimate can make the boundary layer chatter), auto (= stamp)", read_only=True)
+                  "older estimate can make the boundary layer chatter), catchup (newest estimate advanced to the sample "
+                  "with the estimator's step), auto (catchup for trigger sample, else stamp)", read_only=True)
         if sync not in ESTIMATE_SYNCS:
             raise NodeStartupError(f"parameter estimate_sync: '{sync}' unknown; allowed: {', '.join(ESTIMATE_SYNCS)}")
         if sync == "auto":
             # "latest" pairs the sample with an estimate one or more periods old; with
             # K/eps = 1e4 1/s that delay turns the boundary layer into a +-10 V limit
-            # cycle (measured: the piston stuck 2 mm short of a step). Consistency first.
-            sync = "stamp"
+            # cycle (measured: the piston stuck 2 mm short of a step). "catchup" advances
+            # that estimate to the sample with the estimator's own step: consistent like
+            # "stamp" without waiting for the third DDS hop (loop benchmark: rate ratio
+            # 0.75 -> 0.97, p99 latency 1.02 -> 0.89 periods). Lockstep keeps "stamp".
+            sync = "catchup" if trig == "sample" else "stamp"
         if trig == "timer":
             sync = "latest"
         self.estimate_sync = sync
@@ -145,6 +154,12 @@ class SmcController(RawSensorInput, Node):
                                "time; otherwise hold /hydraulic/setpoint with derivatives 0", low=0.0, high=10.0, unit="s")
         self.diag_every = dp("diagnostics_decimation", 1, "publish the diagnostics on every N-th cycle", low=1, high=100000)
         self.core = ControllerCore(self.params, self.gains)
+        # catchup: the estimator's own numba step, run here from its newest published state
+        # over the samples it has not answered yet (same result as waiting for it)
+        cd = controller_defaults()
+        self._catchup = FrictionEstimatorCore(self.params, 1.0 / self.rate, cd["velocity_estimator"],
+                                              float(cd["observer_bandwidth"]), float(cd["velocity_filter_time_constant"]))
+        self._samples = OrderedDict()  # key -> (x_p, p1, p2) of the newest complete samples
         self.period = 1.0 / self.rate
 
         self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
@@ -202,6 +217,7 @@ class SmcController(RawSensorInput, Node):
         if new is not None and new is not self.params:
             self.params = new
             self.core.set_parameters(new)
+            self._catchup.set_parameters(new)
         for p in params:
             if p.name == "stale_timeout_periods":
                 self.stale_periods = int(p.value)
@@ -261,6 +277,10 @@ class SmcController(RawSensorInput, Node):
             return
         self._last_key = key
         self._t_sample = time.monotonic()
+        if self.estimate_sync == "catchup":
+            self._samples[key] = (d["js"], d["p1"], d["p2"])
+            while len(self._samples) > self.estimate_max_age + 2:
+                self._samples.popitem(last=False)
         if self.trigger == "timer":
             self.latest = (d["js"], d["p1"], d["p2"], key)
             return
@@ -270,9 +290,24 @@ class SmcController(RawSensorInput, Node):
         ek = self._est_key
         if ek is not None and (key[0] - ek[0]) + (key[1] - ek[1]) * 1e-9 <= self.estimate_max_age * self.period + 1e-9:
             self._pending = None
-            self._cycle(d["js"], d["p1"], d["p2"], self.estimate, key)
+            est = self._caught_up(key) if self.estimate_sync == "catchup" and ek < key else self.estimate
+            self._cycle(d["js"], d["p1"], d["p2"], est, key)
         else:
             self._pending = (key, d["js"], d["p1"], d["p2"])  # wait for this sample's own estimate
+
+    def _caught_up(self, key):
+        """The estimate for sample ``key``: the newest published one (older) advanced over the
+        buffered samples after it with the estimator's step (estimators.friction_estimator_step)."""
+        ek, est = self._est_key, self.estimate
+        base = self._samples.get(ek)
+        if base is None:
+            return est
+        self._catchup.restore(est, *base)
+        out = est
+        for k, (x_p, p1, p2) in self._samples.items():
+            if ek < k <= key:
+                out = self._catchup.update(x_p, p1, p2)
+        return out
 
     # --- cycles -------------------------------------------------------------------------
     def _on_timer(self) -> None:

@@ -3,11 +3,11 @@
 Sensor artefacts come first: the diagnosis checks them before plant physics."""
 from importlib import import_module
 
-SHIPPED = ("valve_transport_delay", "pressure_sensor_offset", "internal_leakage", "payload_mass",
+SHIPPED = ("valve_transport_delay", "pressure_sensor_offset", "sensor_lag", "internal_leakage", "payload_mass",
            "valve_deadband", "valve_asymmetry", "supply_pressure_drop", "position_dependent_friction",
            "entrained_air", "friction_drift")
 # modules written but not yet proven by a concealed-case test: not in the default catalogue
-EXPERIMENTAL = ("sensor_lag",)
+EXPERIMENTAL = ()
 ALL = SHIPPED + EXPERIMENTAL
 
 
