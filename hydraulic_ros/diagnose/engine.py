@@ -38,14 +38,15 @@ UNEXPLAINED_Q75 = 25.0  # 75th percentile over windows of MSE / (noise variance 
 CORR_TIME = 0.02  # s, residual decorrelation time assumed for n_eff
 MAX_FIT_WINDOWS = 12  # fit-span windows used to fit a candidate (evenly spread)
 INNOVATION_STEP = 4  # one-step-ahead innovations on every 4th held-out sample
-START_SHIFT = 100  # samples: a window start moves forward by up to this to the quietest sample
+START_SHIFT = 200  # samples: a window start moves forward by up to this to the quietest sample
 
 
-def quiet_starts(sm, starts, ends, shift=START_SHIFT):
+def quiet_starts(sm, starts, ends, shift=None):
     """Move each window start forward (by < ``shift`` samples, staying within ``ends``) to the sample
     where the spool and the chamber pressures change least (normalised |x_v'| + |p1'| + |p2'|): a start
     inside a fast command swing gets poor start states (pressures, spool rate) that the replay
     integrates into a position offset over the whole window."""
+    shift = START_SHIFT if shift is None else shift
     q = np.zeros_like(sm.x_v_d)
     for sig in (sm.x_v_d, np.gradient(sm.p1), np.gradient(sm.p2)):
         q += np.abs(sig) / (np.median(np.abs(sig)) + 1e-300)

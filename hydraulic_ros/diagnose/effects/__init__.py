@@ -6,7 +6,7 @@ from importlib import import_module
 SHIPPED = ("valve_transport_delay", "pressure_sensor_offset", "sensor_lag", "internal_leakage", "payload_mass",
            "valve_deadband", "valve_asymmetry", "supply_pressure_drop", "position_dependent_friction",
            "entrained_air", "friction_drift")
-# modules written but not yet proven by a concealed-case test: not in the default catalogue
+# modules written but not yet proven by a concealed-case test: not in the default catalogue (none now)
 EXPERIMENTAL = ()
 ALL = SHIPPED + EXPERIMENTAL
 

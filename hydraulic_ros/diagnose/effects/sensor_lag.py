@@ -1,16 +1,11 @@
 """sensor_lag: first-order lag in the position signal (a sensor artefact, measured = lag(true x_p)).
 
-EXPERIMENTAL, not proven. On the closed-loop generator case (5 ms lag, seed 2)
-the fit-span cost keeps falling past the true value (fit 12 ms) and the
-held-out NRMSE gets *worse* (x_p +1000 %): the windowed replay starts each
-window from x_p = x_m + tau v_m, which is poor where a window starts inside a
-fast transient (large u swing); one or two held-out windows then diverge
-(x_p residual 20-500x the noise, p1 pressures 40x) and dominate the cost.
-Correcting the start velocity too (v = v_m + tau a_m) did not help. Needs a
-replay change (replay.py, not this module): e.g. a robust per-window cost
-(median / trimmed over windows) or windows that start only where |u'| is
-small, or the lagged position carried as an extra state estimated from the
-window's first samples."""
+Proven (test/test_diagnose_cases.py, all 11 shipped candidates): closed loop, 5 ms and 15 ms, seed 2.
+The replay runs the lag filter on the simulated position (filter state = measured position at the
+window start, true start position = measured + tau * v). This needed window starts away from fast
+command swings (engine.quiet_starts): a start inside a swing got poor start pressures / spool rate
+that the replay integrated into a position offset of 20-500x the noise over the whole window.
+"""
 from ..replay import SensorArtefacts
 from .base import Effect
 
