@@ -40,69 +40,49 @@ def _u_at(u, j):
     return u[j]
 
 
-@njit(cache=True, parallel=True)
-def replay_kernel(P, u, starts, length, y0s, dt, n_sub, out):
-    """out[w, i, :] = true (x_p, p1, p2, x_v) at sample starts[w] + i, from y0s[w]."""
-    nw = starts.shape[0]
+@njit(cache=True)
+def _replay_window(P, u, start, length, y0, dt, n_sub, out_w):
+    """One window: out_w[i, :] = true (x_p, p1, p2, x_v) at sample start + i, from y0
+    (the recorded command, delayed by P's valve_delay, held over each step)."""
     d = P[IDX_VDELAY]
     nd = int(np.floor(d / dt + 1e-9))
     frac = d / dt - nd
-    for w in prange(nw):
-        y = y0s[w].copy()
-        work = np.zeros((5, N_STATE))
-        J = np.zeros((N_STATE, N_STATE))
-        piv = np.zeros(N_STATE, dtype=np.int64)
-        for i in range(length):
-            k = starts[w] + i
-            out[w, i, 0] = y[2]
-            out[w, i, 1] = y[4]
-            out[w, i, 2] = y[5]
-            out[w, i, 3] = y[0]
-            if i == length - 1:
-                break
-            t = k * dt
-            if d <= 0.0:
-                advance(t, y, u[k], dt, n_sub, P, work, J, piv)
-            elif frac > 1e-9:
-                n1 = max(1, int(np.ceil(n_sub * frac)))
-                advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
-                advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
-            else:
-                advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
+    y = y0.copy()
+    work = np.zeros((7, N_STATE))  # 7 rows: the integrator's structured solve
+    J = np.zeros((N_STATE, N_STATE))
+    piv = np.zeros(N_STATE, dtype=np.int64)
+    for i in range(length):
+        k = start + i
+        out_w[i, 0] = y[2]
+        out_w[i, 1] = y[4]
+        out_w[i, 2] = y[5]
+        out_w[i, 3] = y[0]
+        if i == length - 1:
+            break
+        t = k * dt
+        if d <= 0.0:
+            advance(t, y, u[k], dt, n_sub, P, work, J, piv)
+        elif frac > 1e-9:
+            n1 = max(1, int(np.ceil(n_sub * frac)))
+            advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
+            advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
+        else:
+            advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
 
+
+@njit(cache=True, parallel=True)
+def replay_kernel(P, u, starts, length, y0s, dt, n_sub, out):
+    """out[w, i, :] = true (x_p, p1, p2, x_v) at sample starts[w] + i, from y0s[w]."""
+    for w in prange(starts.shape[0]):
+        _replay_window(P, u, starts[w], length, y0s[w], dt, n_sub, out[w])
 
 
 @njit(cache=True, parallel=True)
 def replay_kernel_multi(Ps, u, starts, length, y0s, dt, n_sub, out):
     """As :func:`replay_kernel` with one parameter vector per window (row of ``Ps``): several
     parameter sets replayed in one parallel loop (a fit's grid in one call)."""
-    nw = starts.shape[0]
-    for w in prange(nw):
-        P = Ps[w]
-        d = P[IDX_VDELAY]
-        nd = int(np.floor(d / dt + 1e-9))
-        frac = d / dt - nd
-        y = y0s[w].copy()
-        work = np.zeros((5, N_STATE))
-        J = np.zeros((N_STATE, N_STATE))
-        piv = np.zeros(N_STATE, dtype=np.int64)
-        for i in range(length):
-            k = starts[w] + i
-            out[w, i, 0] = y[2]
-            out[w, i, 1] = y[4]
-            out[w, i, 2] = y[5]
-            out[w, i, 3] = y[0]
-            if i == length - 1:
-                break
-            t = k * dt
-            if d <= 0.0:
-                advance(t, y, u[k], dt, n_sub, P, work, J, piv)
-            elif frac > 1e-9:
-                n1 = max(1, int(np.ceil(n_sub * frac)))
-                advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
-                advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
-            else:
-                advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
+    for w in prange(starts.shape[0]):
+        _replay_window(Ps[w], u, starts[w], length, y0s[w], dt, n_sub, out[w])
 
 
 class Smoothed:
