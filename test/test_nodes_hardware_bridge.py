@@ -119,8 +119,13 @@ def test_nan_command_refused(rig):
     h.cmd.publish(Float64(data=math.nan))
     h.spin_for(0.02)  # well inside the watchdog timeout
     assert status(h)["u_applied"] == 0.0
-    command_for(h, -1.0, 0.1)
-    assert status(h)["u_applied"] == pytest.approx(-1.0, abs=DAC_STEP)
+    # a command that drives away from the nearer end, so the soft stroke limits (tested
+    # elsewhere) cannot zero it whatever position the earlier tests left the piston in
+    st = status(h)
+    away = 1.0 if st["x_p"] < 0.5 * 0.1524 else -1.0
+    command_for(h, away, 0.1)
+    st = status(h)
+    assert st["u_applied"] == pytest.approx(away, abs=DAC_STEP), st
     h.cmd.publish(Float64(data=math.inf))
     h.spin_for(0.02)
     assert status(h)["u_applied"] == 0.0
