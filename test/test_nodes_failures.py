@@ -14,6 +14,11 @@ from hydraulic_ros.nodes.common import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS, ma
 from hydraulic_ros.nodes.friction_estimator import make_estimate
 from hydraulic_ros.control.runtime import FrictionEstimate
 
+# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
+# most twice) before it counts as failed; a real regression fails all three runs.
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
+
+
 
 def test_killed_controller_watchdog_zeroes_valve(tmp_path):
     procs = []

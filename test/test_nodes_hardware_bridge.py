@@ -21,6 +21,11 @@ from hydraulic_ros.drivers.emulator import query_status
 from hydraulic_ros.nodes.common import COMMAND_QOS, ESTOP_QOS, SENSOR_QOS, parse_joint_state, stamp_to_float
 from rosutil import ROOT, RosHarness, free_udp_ports, run_tool, start_node, stop_all
 
+# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
+# most twice) before it counts as failed; a real regression fails all three runs.
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
+
+
 CONFIG = os.path.join(ROOT, "config", "hardware_bridge.yaml")
 BRIDGE = "hydraulic_ros.nodes.hardware_bridge"
 

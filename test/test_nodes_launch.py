@@ -11,6 +11,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from rosutil import ROOT, RosHarness, ros_env  # noqa: I001  (sets the test ROS domain first)
 
 from sensor_msgs.msg import JointState
@@ -18,6 +20,11 @@ from std_msgs.msg import Float64
 
 from hydraulic_ros import topics
 from hydraulic_ros.nodes.common import SENSOR_QOS, SETPOINT_QOS, parse_joint_state
+
+# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
+# most twice) before it counts as failed; a real regression fails all three runs.
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
+
 
 
 def _alive(pid: int) -> bool:

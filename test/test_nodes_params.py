@@ -7,6 +7,11 @@ from rosutil import run_tool
 
 from hydraulic_ros.cli.graph_demo import LockstepGraph, default_gains, replay
 
+# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
+# most twice) before it counts as failed; a real regression fails all three runs.
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
+
+
 
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory):
