@@ -75,10 +75,6 @@ def estimator_config(method: str = "observer", observer_bandwidth: float = 100.0
     return c
 
 
-def new_estimator_state() -> np.ndarray:
-    return np.zeros(N_FE)
-
-
 @njit(cache=True, error_model="numpy")
 def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     """One sample of the friction estimator (in place on ``est``).

@@ -16,7 +16,6 @@ from .estimators import (
     friction_estimator_step,
 )
 from .proportional import ProportionalGains
-from .references import reference_eval
 from .sliding_mode import (
     CO_B, CO_E, CO_F_HAT, CO_S, CO_U, CO_U_LIN, CO_U_ROB, N_CO, SlidingModeGains, control_law,
 )
@@ -107,7 +106,3 @@ class ControllerCore:
                     float(xd3), o)
         return ControlOutput(o[CO_U], o[CO_U_LIN], o[CO_U_ROB], o[CO_S], o[CO_F_HAT], o[CO_B], o[CO_E])
 
-
-def evaluate_reference(ref_array, t: float):
-    """(x_d, x_d', x_d'', x_d''') of a reference array at time t."""
-    return reference_eval(np.asarray(ref_array, dtype=float), float(t))

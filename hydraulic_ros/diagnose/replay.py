@@ -16,9 +16,9 @@ from numba import njit, prange
 from scipy.signal import lfilter, savgol_filter
 
 from ..model.friction import lugre_z_step, stribeck_g
-from ..model.parameters import IDX_A0, IDX_A1F, IDX_S0, IDX_VDELAY, IDX_VS
+from ..model.parameters import IDX_A0, IDX_A1F, IDX_S0, IDX_VS
 from ..model.plant import N_STATE, friction_scale
-from ..sim.integrator import advance
+from ..sim.closed_loop import _advance_delayed
 
 CHANNELS = ("x_p", "p1", "p2", "x_v")
 STATE_OF = {"x_v": 0, "x_p": 2, "p1": 4, "p2": 5}
@@ -34,19 +34,9 @@ class SensorArtefacts:
 
 
 @njit(cache=True)
-def _u_at(u, j):
-    if j < 0:
-        return u[0]
-    return u[j]
-
-
-@njit(cache=True)
 def _replay_window(P, u, start, length, y0, dt, n_sub, out_w):
     """One window: out_w[i, :] = true (x_p, p1, p2, x_v) at sample start + i, from y0
     (the recorded command, delayed by P's valve_delay, held over each step)."""
-    d = P[IDX_VDELAY]
-    nd = int(np.floor(d / dt + 1e-9))
-    frac = d / dt - nd
     y = y0.copy()
     work = np.zeros((7, N_STATE))  # 7 rows: the integrator's structured solve
     J = np.zeros((N_STATE, N_STATE))
@@ -59,15 +49,7 @@ def _replay_window(P, u, start, length, y0, dt, n_sub, out_w):
         out_w[i, 3] = y[0]
         if i == length - 1:
             break
-        t = k * dt
-        if d <= 0.0:
-            advance(t, y, u[k], dt, n_sub, P, work, J, piv)
-        elif frac > 1e-9:
-            n1 = max(1, int(np.ceil(n_sub * frac)))
-            advance(t, y, _u_at(u, k - nd - 1), frac * dt, n1, P, work, J, piv)
-            advance(t + frac * dt, y, _u_at(u, k - nd), (1.0 - frac) * dt, max(1, n_sub - n1), P, work, J, piv)
-        else:
-            advance(t, y, _u_at(u, k - nd), dt, n_sub, P, work, J, piv)
+        _advance_delayed(k * dt, y, u, k, dt, n_sub, P, work, J, piv, u[0])
 
 
 @njit(cache=True, parallel=True)

@@ -101,8 +101,9 @@ def _measure(y, sc, lag_state, dt, meas):
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
-    """Advance over [t, t+dt] applying the command delayed by P[IDX_VDELAY] (u_hist[j] = u at step j)."""
+def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv, u_before=0.0):
+    """Advance over [t, t+dt] applying the command delayed by P[IDX_VDELAY] (u_hist[j] = u at step j;
+    ``u_before`` is the command before step 0: 0 V for a run from rest, the first sample for a replay)."""
     d = P[IDX_VDELAY]
     if d <= 0.0:
         advance(t, y, u_hist[k], dt, n_sub, P, work, J, piv)
@@ -111,8 +112,8 @@ def _advance_delayed(t, y, u_hist, k, dt, n_sub, P, work, J, piv):
     frac = d / dt - nd
     i_new = k - nd
     i_old = i_new - 1
-    u_new = u_hist[i_new] if i_new >= 0 else 0.0
-    u_old = u_hist[i_old] if i_old >= 0 else 0.0
+    u_new = u_hist[i_new] if i_new >= 0 else u_before
+    u_old = u_hist[i_old] if i_old >= 0 else u_before
     if frac > 1e-9:
         n1 = max(1, int(np.ceil(n_sub * frac)))
         advance(t, y, u_old, frac * dt, n1, P, work, J, piv)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from ..control.proportional import ProportionalGains
 from ..control.references import Sine, Step
 from ..control.sliding_mode import SlidingModeGains
-from .closed_loop import SensorModel, simulate_closed_loop
+from .closed_loop import simulate_closed_loop
 from .metrics import step_metrics, total_variation_per_second, tracking_metrics
 
 THESIS_STEP_GAINS = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=1.0e4, eps=0.1, switching_law="sat")
@@ -105,6 +105,3 @@ def robustness(params, gains, duration: float = 8.0, progress=None) -> list[Robu
                          f"RMS {m['rms_error_m'] * 1e3:.2f} mm; P RMS {mp['rms_error_m'] * 1e3:.2f} mm")
     return cases
 
-
-def typical_sensors() -> SensorModel:
-    return SensorModel.typical()
