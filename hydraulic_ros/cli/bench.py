@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .common import OneLineParser, print_json, run_cli
+from .common import CliError, OneLineParser, print_json, run_cli
 
 
 def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
@@ -69,14 +69,24 @@ def main_impl(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20)")
     ap.add_argument("--estimate-sync", choices=["stamp", "latest", "catchup"], default="catchup",
-                    help="loop: controller waits for the estimate of the same sample (stamp) or uses the newest (latest)")
+                    help="loop: controller waits for the estimate of the same sample (stamp), uses the newest (latest) "
+                         "or advances the newest to the sample (catchup, default)")
+    ap.add_argument("--cpu-latency-us", type=int, default=0,
+                    help="loop: hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
+                         "does; 0 = polling idle, the default); -1: no request")
+    ap.add_argument("--rt-priority", type=int, default=None,
+                    help="loop: SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
+                         "0 = normal scheduling); the estimator runs 10 below")
     args = ap.parse_args(argv)
     if args.what == "sim":
         res = bench_sim(args.duration or 10.0)
     elif args.what == "loop":
         from .bench_loop import run_loop_benchmark
 
-        res = run_loop_benchmark(duration_s=args.duration or 20.0, estimate_sync=args.estimate_sync)
+        if args.cpu_latency_us < -1 or (args.rt_priority is not None and not 0 <= args.rt_priority <= 99):
+            raise CliError("--cpu-latency-us must be >= -1 and --rt-priority 0..99")
+        res = run_loop_benchmark(duration_s=args.duration or 20.0, estimate_sync=args.estimate_sync,
+                                 cpu_latency_us=args.cpu_latency_us, rt_priority=args.rt_priority)
     else:
         from .bench_diagnose import run_diagnose_benchmark
 

@@ -51,11 +51,41 @@ def _policy(pid: int) -> str:
     return {os.SCHED_FIFO: "fifo", os.SCHED_RR: "rr"}.get(pol, "other")
 
 
+def _warm_numba_cache() -> None:
+    """Compile (or load) the plant, estimator and law once here, so that the nodes load them from
+    the on-disk cache instead of compiling for seconds inside the measurement's warm-up."""
+    from ..control.runtime import ControllerCore, FrictionEstimatorCore
+    from ..model.parameters import load_parameters
+    from ..sim.integrator import PlantSimulator
+    from ..sim.thesis_runs import STEP_GAINS_1KHZ
+
+    params = load_parameters()
+    sim = PlantSimulator(params, position=0.05, n_sub=2)
+    sim.step(0.0, 1e-3)
+    est = FrictionEstimatorCore(params).update(0.05, 1e5, 1e5)
+    ControllerCore(params, STEP_GAINS_1KHZ).compute(0.05, 1e5, 1e5, est, (0.06, 0.0, 0.0, 0.0))
+
+
+def estimator_priority(rt_priority: int, estimate_sync: str) -> int:
+    """The friction estimator is off the sensor-to-command path unless the controller waits for its estimate
+    (``stamp``): below the plant and the controller then, so its callbacks never hold a core they need."""
+    if rt_priority <= 0 or estimate_sync == "stamp":
+        return rt_priority
+    return max(1, rt_priority - 10)
+
+
 def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigger: str = "sample",
-                       warmup_s: float = 2.0, rt_priority: int | None = None, estimate_sync: str = "catchup") -> dict:
-    """``rt_priority``: SCHED_FIFO priority of the three node processes (default: $HYDRAULIC_ROS_RT_PRIORITY,
-    else 50; 0 = normal scheduling). Reported in the JSON with the policy the processes actually got."""
+                       warmup_s: float = 2.0, rt_priority: int | None = None, estimate_sync: str = "catchup",
+                       cpu_latency_us: int = 0) -> dict:
+    """``rt_priority``: SCHED_FIFO priority of the plant and controller processes (default:
+    $HYDRAULIC_ROS_RT_PRIORITY, else 50; 0 = normal scheduling; the estimator: :func:`estimator_priority`).
+    ``cpu_latency_us``: PM QoS wake-up latency held by this process during the run (``-1``: none).
+    Both are reported in the JSON with what the processes actually got."""
+    from ..nodes.common import hold_cpu_wakeup_latency
     from .graph_demo import Proc, stop_all
+
+    latency_held = cpu_latency_us >= 0 and hold_cpu_wakeup_latency(cpu_latency_us)
+    _warm_numba_cache()
 
     if rt_priority is None:
         rt_priority = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0)
@@ -68,7 +98,8 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         plant = Proc("hydraulic_ros.nodes.plant_sim", params={"sample_rate": float(rate_hz), "latency_log": lat_path},
                      log_dir=log_dir)
         procs.append(plant)
-        procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"sample_rate": float(rate_hz)}, log_dir=log_dir))
+        procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"sample_rate": float(rate_hz)}, log_dir=log_dir,
+                          env={RT_ENV: str(estimator_priority(rt_priority, estimate_sync))}))
         procs.append(Proc("hydraulic_ros.nodes.smc_controller", params={"control_rate": float(rate_hz), "trigger": trigger, "estimate_sync": estimate_sync},
                           log_dir=log_dir))
         if old_env is None:
@@ -123,6 +154,7 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         "trigger": trigger,
         "rt_priority": int(rt_priority),
         "scheduling": policies,
+        "cpu_wakeup_latency_us": int(cpu_latency_us) if latency_held else None,
         "load_average_1min": os.getloadavg()[0],
     }
 

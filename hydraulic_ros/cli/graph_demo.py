@@ -71,7 +71,7 @@ class Proc:
     """A node or tool in its own process (own session, output to a log file)."""
 
     def __init__(self, module: str, args=(), params: dict | None = None, params_file: str | None = None,
-                 log_dir: str | None = None, name: str | None = None):
+                 log_dir: str | None = None, name: str | None = None, env: dict | None = None):
         self.name = name or module.rsplit(".", 1)[-1]
         cmd = [sys.executable, "-m", module, *args]
         ros = []
@@ -85,7 +85,7 @@ class Proc:
         log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
         self.log_path = os.path.join(log_dir, f"{self.name}_{time.monotonic_ns()}.log")
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(cmd, env=node_env(), stdout=self._log, stderr=subprocess.STDOUT,
+        self.proc = subprocess.Popen(cmd, env=node_env(env), stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, cwd=ROOT)
 
     @property

@@ -246,6 +246,7 @@ TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliabilit
 _CDR_LE = b"\x00\x01"
 _U32 = _struct.Struct("<I")
 _STAMP = _struct.Struct("<iI")
+_STAMP_BE = _struct.Struct(">iI")
 _DD = _struct.Struct("<dd")
 
 
@@ -267,6 +268,13 @@ def parse_pressure_raw(b) -> tuple[int, int, float]:
     sec, ns = _STAMP.unpack_from(b, 4)
     o = _align(_cdr_string_end(b, 12), 8)
     return sec, ns, _DD.unpack_from(b, o)[0]
+
+
+def parse_stamp_raw(b) -> tuple[int, int]:
+    """``(sec, nanosec)`` of the header stamp of any serialized stamped message."""
+    if b[:2] != _CDR_LE:
+        return _STAMP_BE.unpack_from(b, 4)
+    return _STAMP.unpack_from(b, 4)
 
 
 def parse_joint_state_raw(b):
@@ -306,12 +314,175 @@ def _deserialize(b, msg_type):
     return deserialize_message(b, msg_type)
 
 
+class SerializedTemplate:
+    """A message serialized once, re-issued as CDR bytes with a new header stamp and new values of
+    some float64 fields (``Publisher.publish(bytes)`` skips the Python-to-C conversion: ~8-10 us per
+    message here, a quarter of the cost of a publish).
+
+    ``msg`` holds the distinct sentinel values ``sentinels`` in the float64 fields to be replaced, in the
+    order :meth:`pack` takes them; the rest of the message (names, frame_id) is fixed. ``stamped``: the
+    message starts with a std_msgs/Header. Example::
+
+        js = JointState(name=["piston", "spool"], position=[SENTINELS[0], SENTINELS[1]])
+        tpl = SerializedTemplate(js, SENTINELS[:2])
+        pub.publish(tpl.pack(sec, nanosec, x_p, x_v))
+    """
+
+    def __init__(self, msg, sentinels, stamped: bool = True):
+        from rclpy.serialization import serialize_message
+
+        self._buf = bytearray(serialize_message(msg))
+        if self._buf[:2] != _CDR_LE:
+            raise ValueError("SerializedTemplate needs little-endian CDR")
+        self._offsets = []
+        for v in sentinels:
+            pat = _D.pack(v)
+            o = self._buf.find(pat)
+            if o < 0 or self._buf.find(pat, o + 1) >= 0:
+                raise ValueError(f"sentinel {v!r} not found exactly once in the serialized {type(msg).__name__}")
+            self._offsets.append(o)
+        self.stamped = stamped
+
+    def pack(self, *args) -> bytes:
+        """``pack(sec, nanosec, v1, v2, ...)`` (stamped) or ``pack(v1, ...)``: the serialized message."""
+        b = self._buf
+        if self.stamped:
+            _STAMP.pack_into(b, 4, args[0], args[1])
+            args = args[2:]
+        for o, v in zip(self._offsets, args):
+            _D.pack_into(b, o, v)
+        return bytes(b)
+
+
+class SensorSamplePublisher:
+    """The sensor streams of one sample (topics.py table), shared by plant_sim and hardware_bridge so
+    the two are indistinguishable downstream: both chamber pressures first, the joint state last
+    (subscribers complete a sample on whichever message arrives last; the order only saves them a
+    wake-up), one header stamp, sensor-data QoS, pre-serialized (:class:`SerializedTemplate`).
+    ``publish_supply``: also ``/hydraulic/supply/pressure``, when :meth:`publish` gets a supply value."""
+
+    def __init__(self, node, publish_supply: bool = True):
+        S = SENTINELS
+        self.pub_joint = node.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
+        self.pub_p1 = node.create_publisher(FluidPressure, topics.CHAMBER_1_PRESSURE, SENSOR_QOS)
+        self.pub_p2 = node.create_publisher(FluidPressure, topics.CHAMBER_2_PRESSURE, SENSOR_QOS)
+        self.pub_ps = node.create_publisher(FluidPressure, topics.SUPPLY_PRESSURE, SENSOR_QOS) if publish_supply else None
+        self._js = SerializedTemplate(make_joint_state(0.0, S[0], S[1]), S[:2])
+        self._p1 = SerializedTemplate(make_pressure(0.0, S[0], "chamber_1"), S[:1])
+        self._p2 = SerializedTemplate(make_pressure(0.0, S[0], "chamber_2"), S[:1])
+        self._ps = SerializedTemplate(make_pressure(0.0, S[0], "supply"), S[:1])
+
+    def publish(self, sec: int, nanosec: int, x_p: float, x_v: float, p1: float, p2: float,
+                p_supply: float | None = None) -> None:
+        """x_p m, x_v V (spool LVDT), pressures Pa gauge; ``p_supply`` None: no supply message this sample."""
+        self.pub_p1.publish(self._p1.pack(sec, nanosec, float(p1)))
+        self.pub_p2.publish(self._p2.pack(sec, nanosec, float(p2)))
+        if p_supply is not None and self.pub_ps is not None:
+            self.pub_ps.publish(self._ps.pack(sec, nanosec, float(p_supply)))
+        self.pub_joint.publish(self._js.pack(sec, nanosec, float(x_p), float(x_v)))
+
+
+def serialize_float64_multiarray(values, label: str = "") -> bytes:
+    """std_msgs/Float64MultiArray as CDR bytes, with one ``layout.dim`` (``label``, size = stride =
+    len(values)) if ``label`` is given, else none; the same bytes as rclpy's serialize_message, without
+    building the message objects (~25 us per message in the controller's loop)."""
+    n = len(values)
+    parts = [_CDR_LE, b"\x00\x00"]
+    if label:
+        lb = label.encode()
+        parts.append(_U32.pack(1))
+        parts.append(_U32.pack(len(lb) + 1) + lb + b"\x00")
+        o = 4 + 4 + 4 + len(lb) + 1  # bytes written so far (encapsulation included)
+        pad = (-(o - 4)) % 4
+        parts.append(b"\x00" * pad + _struct.pack("<II", n, n))
+        o += pad + 8
+    else:
+        parts.append(_U32.pack(0))
+        o = 8
+    parts.append(_struct.pack("<II", 0, n))  # data_offset, data length
+    o += 8
+    if n:
+        parts.append(b"\x00" * ((-(o - 4)) % 8))
+        parts.append(_struct.pack(f"<{n}d", *values))
+    return b"".join(parts)
+
+
+def parse_float64_multiarray_raw(b) -> tuple[str, tuple]:
+    """``(label of layout.dim[0] or "", data)`` of a serialized std_msgs/Float64MultiArray."""
+    if b[:2] != _CDR_LE:
+        from std_msgs.msg import Float64MultiArray
+
+        m = _deserialize(b, Float64MultiArray)
+        return (m.layout.dim[0].label if m.layout.dim else ""), tuple(m.data)
+    n_dim = _U32.unpack_from(b, 4)[0]
+    o = 8
+    label = ""
+    for i in range(n_dim):
+        o = _align(o, 4)
+        L = _U32.unpack_from(b, o)[0]
+        if i == 0:
+            label = bytes(b[o + 4:o + 3 + L]).decode()
+        o = _align(o + 4 + L, 4) + 8  # size, stride
+    o = _align(o, 4) + 4  # data_offset
+    n = _U32.unpack_from(b, o)[0]
+    o += 4
+    if not n:
+        return label, ()
+    o = _align(o, 8)
+    return label, _struct.unpack_from(f"<{n}d", b, o)
+
+
+SENTINELS = tuple(1.2345678901234567e-300 * (i + 2) for i in range(8))
+"""Distinct float64 values that cannot occur in real data, for :class:`SerializedTemplate` fields."""
+_D = _struct.Struct("<d")
+
+
 def freeze_gc() -> None:
     """Move everything allocated so far (rclpy, numba, numpy: some 10^5 objects) out of the cyclic
     garbage collector's reach. Call once the node is built: full collections then scan only what the
     loop allocates, instead of pausing the process for tens of ms every few seconds."""
     _gc.collect()
     _gc.freeze()
+
+
+_CPU_LATENCY_FD = None
+CPU_LATENCY_ENV = "HYDRAULIC_ROS_CPU_LATENCY_US"
+
+
+def hold_cpu_wakeup_latency(us: int = 0) -> bool:
+    """Ask the kernel (PM QoS, ``/dev/cpu_dma_latency``: what cyclictest does before it measures) to keep
+    idle CPUs in states that wake within ``us`` microseconds, for as long as this process lives; 0 means
+    polling idle. On this KVM guest (cpuidle-haltpoll, guest halt polling off) waking a halted vCPU is
+    the largest single cost of a DDS hop: the loop benchmark's p50 latency 0.42 -> 0.27 periods with the
+    request held. Costs: idle CPUs spin. Returns False where not permitted (needs root or the device's
+    group); the request ends when the process exits."""
+    global _CPU_LATENCY_FD
+    if _CPU_LATENCY_FD is not None:
+        return True
+    try:
+        fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+    except OSError:
+        return False
+    try:
+        os.write(fd, _struct.pack("<i", max(0, int(us))))
+    except OSError:
+        os.close(fd)
+        return False
+    _CPU_LATENCY_FD = fd
+    return True
+
+
+def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:
+    """Opt-in :func:`hold_cpu_wakeup_latency` from ``$HYDRAULIC_ROS_CPU_LATENCY_US`` (an integer >= 0;
+    unset or empty: no request). For a rig PC that runs the loop (see the README's real-time notes)."""
+    val = os.environ.get(var, "").strip()
+    if not val:
+        return False
+    try:
+        us = int(val)
+    except ValueError:
+        return False
+    return us >= 0 and hold_cpu_wakeup_latency(us)
 
 
 def apply_rt_priority_from_env(var: str = "HYDRAULIC_ROS_RT_PRIORITY") -> int:
@@ -329,3 +500,10 @@ def apply_rt_priority_from_env(var: str = "HYDRAULIC_ROS_RT_PRIORITY") -> int:
     except (AttributeError, OSError):
         return 0
     return prio
+
+
+def apply_realtime_from_env() -> None:
+    """Both opt-in real-time settings of a node's ``main()``, before rclpy.init:
+    ``$HYDRAULIC_ROS_RT_PRIORITY`` (SCHED_FIFO) and ``$HYDRAULIC_ROS_CPU_LATENCY_US`` (PM QoS)."""
+    apply_rt_priority_from_env()
+    apply_cpu_latency_from_env()

@@ -36,7 +36,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from .. import topics
 from ..control.estimators import VELOCITY_METHODS, estimator_config
 from ..control.runtime import FrictionEstimatorCore
-from .common import (SENSOR_QOS, SENSOR_QOS_LATEST, NodeStartupError, apply_rt_priority_from_env, declare_parameter,
+from .common import (SENSOR_QOS, SENSOR_QOS_LATEST, NodeStartupError, apply_realtime_from_env, declare_parameter,
                      freeze_gc, parse_joint_state_raw, parse_pressure_raw, run_node)
 from .parameters import accepted, controller_defaults, declare_plant_parameters, refused, validate_plant_change
 
@@ -212,7 +212,7 @@ class FrictionEstimatorNode(RawSensorInput, Node):
 
 
 def main(args=None):
-    apply_rt_priority_from_env()
+    apply_realtime_from_env()
     return run_node(FrictionEstimatorNode, args)
 
 

@@ -19,7 +19,6 @@ import time
 
 from rclpy.node import Node
 from std_msgs.msg import Bool, Float64
-from sensor_msgs.msg import FluidPressure, JointState
 
 from .. import topics
 from ..drivers.calibration import (PISTON_LVDT_GAIN, PISTON_LVDT_OFFSET, PRESSURE_FULL_SCALE, SHUNT_RESISTANCE,
@@ -27,8 +26,8 @@ from ..drivers.calibration import (PISTON_LVDT_GAIN, PISTON_LVDT_OFFSET, PRESSUR
 from ..drivers.protocol import SENSOR_FLAG_DEVICE_WATCHDOG
 from ..drivers.safety import BridgeSafety, SafetyConfig
 from ..drivers.transport import DaqDriver, UdpDaqDriver
-from .common import (COMMAND_QOS, ESTOP_QOS, SENSOR_QOS, NodeStartupError, declare_parameter, make_joint_state,
-                     make_pressure, run_node)
+from .common import (COMMAND_QOS, ESTOP_QOS, NodeStartupError, SensorSamplePublisher, apply_realtime_from_env,
+                     declare_parameter, run_node)
 
 SAFETY_PARAMS = ("watchdog_timeout", "sensor_timeout", "soft_limit_min", "soft_limit_max", "reset_threshold")
 
@@ -87,10 +86,7 @@ class HardwareBridge(Node):
         except OSError as exc:
             raise NodeStartupError(str(exc)) from None
 
-        self.pub_joint = self.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
-        self.pub_p1 = self.create_publisher(FluidPressure, topics.CHAMBER_1_PRESSURE, SENSOR_QOS)
-        self.pub_p2 = self.create_publisher(FluidPressure, topics.CHAMBER_2_PRESSURE, SENSOR_QOS)
-        self.pub_ps = self.create_publisher(FluidPressure, topics.SUPPLY_PRESSURE, SENSOR_QOS) if self.publish_supply else None
+        self.sensors = SensorSamplePublisher(self, self.publish_supply)
         self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command, COMMAND_QOS)
         self.create_subscription(Bool, topics.ESTOP, self._on_estop, ESTOP_QOS)
         self.create_subscription(Bool, topics.ESTOP_RESET, self._on_estop_reset, ESTOP_QOS)
@@ -195,12 +191,8 @@ class HardwareBridge(Node):
                     self._rx_errors_logged = st.rx_errors
 
     def _publish(self, s) -> None:
-        stamp = self.get_clock().now().to_msg()
-        self.pub_joint.publish(make_joint_state(stamp, s.x_p, s.x_v))
-        self.pub_p1.publish(make_pressure(stamp, s.p1, "chamber_1"))
-        self.pub_p2.publish(make_pressure(stamp, s.p2, "chamber_2"))
-        if self.pub_ps is not None:
-            self.pub_ps.publish(make_pressure(stamp, s.p_supply, "supply"))
+        t_ns = self.get_clock().now().nanoseconds
+        self.sensors.publish(t_ns // 1_000_000_000, t_ns % 1_000_000_000, s.x_p, s.x_v, s.p1, s.p2, s.p_supply)
         self.samples += 1
 
     def _check_sample(self, s) -> None:
@@ -233,6 +225,7 @@ class HardwareBridge(Node):
 
 
 def main(args=None):
+    apply_realtime_from_env()
     return run_node(HardwareBridge, args)
 
 

@@ -23,16 +23,26 @@ Clock modes (parameter ``clock_mode``):
     Simulated time, published on ``/clock`` (rosgraph_msgs/Clock); the other
     nodes run with ``use_sim_time:=true``. Ordering of one cycle k:
 
-    1. plant_sim publishes ``/clock`` = t_k = k dt, then the sample with stamp
-       t_k, and waits ("pending");
-    2. friction_estimator, having all three messages of stamp t_k, updates its
-       state once and publishes the estimate with stamp t_k;
-    3. smc_controller, once it holds the sensor messages *and* the estimate of
-       stamp t_k, computes the law once and publishes one command (reliable);
-    4. the first command that plant_sim receives while pending answers sample
+    1. plant_sim publishes ``/clock`` = t_k = k dt (every ``clock_period``),
+       then the sample with stamp t_k, and waits ("pending");
+    2. in parallel: friction_estimator, having all three messages of stamp
+       t_k, updates its state once and publishes the estimate with stamp t_k;
+       smc_controller computes the law once for t_k (with ``estimate_sync``
+       catchup, its lockstep default: the newest estimate it holds, advanced
+       to t_k with the estimator's own step) and publishes one command
+       (reliable);
+    3. the first command that plant_sim receives while pending answers sample
        k (the command topic is reliable and in order, and the controller
        answers every stamp exactly once, so counting is the sequence match);
-       plant_sim advances one dt with it held and goes to 1.
+       with ``lockstep_wait_for_estimate`` (default) plant_sim also waits for
+       the estimate of stamp t_k, so the estimator has used every sample before
+       the next one exists (its keep-last-1 subscriptions never drop one);
+    4. plant_sim advances one dt with the command held and goes to 1.
+
+    Two DDS hops per cycle instead of three (plant -> estimator -> controller
+    -> plant in series, before); the catch-up reproduces the estimator's
+    numbers to rounding (test_control_smc), so the run stays the in-process
+    one. Measured: README, Performance.
 
     This is the order of the in-process simulator (measure -> estimator ->
     law -> plant advance). Sensor topics are best effort: if no answer comes
@@ -77,7 +87,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from rclpy.node import Node
@@ -86,8 +96,8 @@ from .. import topics
 from ..model.plant import P1, P2, XP, XV
 from ..sim.closed_loop import TYPICAL_NOISE
 from ..sim.integrator import PlantSimulator
-from .common import (COMMAND_QOS, SENSOR_QOS, NodeStartupError, apply_rt_priority_from_env, declare_parameter,
-                     float_to_stamp, freeze_gc, make_joint_state, make_pressure, run_node)
+from .common import (COMMAND_QOS, SENSOR_QOS_LATEST, NodeStartupError, apply_realtime_from_env, declare_parameter,
+                     SensorSamplePublisher, float_to_stamp, freeze_gc, parse_stamp_raw, run_node)
 from .parameters import accepted, declare_plant_parameters, refused, validate_plant_change
 
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # what rclpy's TimeSource subscribes with
@@ -126,24 +136,20 @@ class PlantSim(Node):
         self._clock_every = max(1, int(round(clock_period * rate)))
         self.resend_timeout = dp("lockstep_resend_timeout", 0.5, "lockstep: re-publish an unanswered sample after this wall time",
                                  low=0.01, high=60.0, unit="s")
+        self.wait_for_estimate = dp("lockstep_wait_for_estimate", True, "lockstep: advance only once the friction estimate "
+                                    "of the sample has arrived as well as the command (every node has used every sample; "
+                                    "the controller then catches the estimate up instead of waiting for it)", read_only=True)
         self.latency_log = dp("latency_log", "", "realtime: write per-sample latency statistics (.npz) here on shutdown",
                               read_only=True)
         self.sim = PlantSimulator(self.params, position=x0, n_sub=n_sub)
         self.rng = np.random.default_rng(None if seed < 0 else seed)
 
-        self.pub_joint = self.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
-        self.pub_p1 = self.create_publisher(FluidPressure, topics.CHAMBER_1_PRESSURE, SENSOR_QOS)
-        self.pub_p2 = self.create_publisher(FluidPressure, topics.CHAMBER_2_PRESSURE, SENSOR_QOS)
-        self.pub_ps = self.create_publisher(FluidPressure, topics.SUPPLY_PRESSURE, SENSOR_QOS) if self.publish_supply else None
+        self.sensors = SensorSamplePublisher(self, self.publish_supply)
         self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command, COMMAND_QOS)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
-        # reusable messages (filled in place per sample; publish() serializes synchronously)
-        self._m_js = make_joint_state(0.0, 0.0, 0.0)
-        self._m_p1 = make_pressure(0.0, 0.0, "chamber_1")
-        self._m_p2 = make_pressure(0.0, 0.0, "chamber_2")
-        self._m_ps = make_pressure(0.0, self.params["supply_pressure"], "supply")
+        self._wall_stamps = not self.get_parameter("use_sim_time").value
         self.commands = 0
 
         self._lock = threading.Lock()
@@ -162,13 +168,19 @@ class PlantSim(Node):
         self.missed = 0
         self._t_start = None
         self._t_end = None
-        # lockstep
+        # lockstep: sample k is pending until its command (and, if waited for, its estimate) is in
         self._pending = False
+        self._have_cmd = False
+        self._have_est = False
+        self._u_answer = 0.0
+        self._stamp_key = (0, 0)
         self._t_published = 0.0
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
+            if self.wait_for_estimate:
+                self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS_LATEST, raw=True)
             self.create_timer(0.1, self._lockstep_tick, clock=wall)
             self._lockstep_advance_or_pause(first=True)
         else:
@@ -216,24 +228,11 @@ class PlantSim(Node):
             x_v += TYPICAL_NOISE["x_v"] * r[3]
         return x_p, p1, p2, x_v
 
-    def _publish_sample(self, stamp, meas, resend: bool = False) -> None:
+    def _publish_sample(self, sec: int, ns: int, meas, resend: bool = False) -> None:
         """Pressures first, the joint state last: subscribers complete the sample on the joint state."""
         x_p, p1, p2, x_v = meas
-        sec, ns = stamp.sec, stamp.nanosec
-        m = self._m_p1
-        m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(p1)
-        self.pub_p1.publish(m)
-        m = self._m_p2
-        m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(p2)
-        self.pub_p2.publish(m)
-        if self.pub_ps is not None and not resend and self.k % self._supply_every == 0:
-            m = self._m_ps
-            m.header.stamp.sec, m.header.stamp.nanosec, m.fluid_pressure = sec, ns, float(self.params["supply_pressure"])
-            self.pub_ps.publish(m)
-        m = self._m_js
-        m.header.stamp.sec, m.header.stamp.nanosec = sec, ns
-        m.position = [float(x_p), float(x_v)]
-        self.pub_joint.publish(m)
+        supply = self.params["supply_pressure"] if not resend and self.k % self._supply_every == 0 else None
+        self.sensors.publish(sec, ns, x_p, x_v, p1, p2, supply)
 
     # --- command ---------------------------------------------------------------------------
     def _on_command(self, msg: Float64) -> None:
@@ -244,13 +243,10 @@ class PlantSim(Node):
             self.get_logger().warning(f"non-finite valve command {u} refused: 0 V")
             u = 0.0
         if self.clock_mode == "lockstep":
-            if not self._pending:
+            if not self._pending or self._have_cmd:
                 return  # not an answer to a sample (nobody waits for it)
-            self._pending = False
-            self.sim.step(u, self.dt)
-            self.u = u
-            self.k += 1
-            self._lockstep_advance_or_pause()
+            self._have_cmd, self._u_answer = True, u
+            self._lockstep_answered()
             return
         with self._lock:
             self.u = u
@@ -262,6 +258,24 @@ class PlantSim(Node):
                 self._answered = True
 
     # --- lockstep ----------------------------------------------------------------------------
+    def _on_estimate(self, b) -> None:
+        """Raw friction estimate: only its stamp matters here (it answers the pending sample)."""
+        if not self._pending or self._have_est or len(b) < 12:
+            return
+        if parse_stamp_raw(b) == self._stamp_key:
+            self._have_est = True
+            self._lockstep_answered()
+
+    def _lockstep_answered(self) -> None:
+        if not self._have_cmd or (self.wait_for_estimate and not self._have_est):
+            return
+        self._pending = False
+        u = self._u_answer
+        self.sim.step(u, self.dt)
+        self.u = u
+        self.k += 1
+        self._lockstep_advance_or_pause()
+
     def _sim_time(self) -> float:
         return self.k * self.dt
 
@@ -277,15 +291,17 @@ class PlantSim(Node):
         if first or self.k % self._clock_every == 0:
             self._publish_clock()
         self._last_meas = self._measure()
-        self._publish_sample(stamp, self._last_meas)
+        self._stamp_key = (stamp.sec, stamp.nanosec)
+        self._have_cmd = self._have_est = False
         self._pending = True
+        self._publish_sample(stamp.sec, stamp.nanosec, self._last_meas)
         self._t_published = time.monotonic()
 
     def _lockstep_tick(self) -> None:
         self._publish_clock()
         if self._pending and time.monotonic() - self._t_published > self.resend_timeout:
             # best-effort sample (or its estimate) lost: same sample again (the state has not moved)
-            self._publish_sample(float_to_stamp(self._sim_time()), self._last_meas, resend=True)
+            self._publish_sample(*self._stamp_key, self._last_meas, resend=True)
             self._t_published = time.monotonic()
 
     # --- realtime -----------------------------------------------------------------------------
@@ -296,14 +312,16 @@ class PlantSim(Node):
         self._t_cmd = t_next * 1e-9  # the watchdog counts from start
         while not self._stop.is_set():
             try:
-                stamp = self.get_clock().now().to_msg()
+                # stamp: the node clock (system time, as the bridge's); time_ns() is that clock without
+                # the rclpy Time objects (~5 us per sample)
+                t_ns = time.time_ns() if self._wall_stamps else self.get_clock().now().nanoseconds
                 meas = self._measure()
                 with self._lock:
                     self._answered = False
                     self._pend = self.k
                     if self.k < self._pub_ns.size:
                         self._pub_ns[self.k] = time.monotonic_ns()
-                self._publish_sample(stamp, meas)
+                self._publish_sample(t_ns // 1_000_000_000, t_ns % 1_000_000_000, meas)
             except Exception:  # noqa: BLE001 - context shut down by a signal
                 if not self.context.ok():
                     break
@@ -360,7 +378,7 @@ class PlantSim(Node):
 
 
 def main(args=None):
-    apply_rt_priority_from_env()
+    apply_realtime_from_env()
     return run_node(PlantSim, args)
 
 

@@ -134,10 +134,11 @@ def _run(opts, stroke: float, ros_argv) -> int:
     from rclpy.task import Future
     from rosgraph_msgs.msg import Clock as ClockMsg
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+    from std_msgs.msg import Float64, Float64MultiArray
 
     from .. import topics
-    from .common import SENSOR_QOS, SETPOINT_QOS, TRAJECTORY_QOS, float_to_stamp, parse_joint_state, stamp_to_float
+    from .common import (SENSOR_QOS, SETPOINT_QOS, TRAJECTORY_QOS, float_to_stamp, parse_joint_state,
+                         serialize_float64_multiarray, stamp_to_float)
 
     try:
         rclpy.init(args=ros_argv)
@@ -196,8 +197,6 @@ def _run(opts, stroke: float, ros_argv) -> int:
         if not opts.no_trajectory:
             tpub = node.create_publisher(Float64MultiArray, SETPOINT_TRAJECTORY, TRAJECTORY_QOS)
             spin_until(lambda: tpub.get_subscription_count() > 0, min(opts.wait, 2.0))  # older controllers: none
-        traj = Float64MultiArray()
-        traj.layout.dim = [MultiArrayDimension(label="", size=4, stride=4)]
         # realtime: stamp = node clock (system time, as the sensor stamps); t from time.monotonic()
         wall_offset = time.time() - time.monotonic()
 
@@ -215,9 +214,7 @@ def _run(opts, stroke: float, ros_argv) -> int:
             x, v, a, j = sine_sample(opts, t)
             if tpub is not None:  # first: the controller holds the Float64 only when no fresh trajectory is in
                 st = float_to_stamp(now if sim else now + wall_offset)
-                traj.layout.dim[0].label = f"stamp={st.sec}.{st.nanosec:09d}"
-                traj.data = [x, v, a, j]
-                tpub.publish(traj)
+                tpub.publish(serialize_float64_multiarray((x, v, a, j), f"stamp={st.sec}.{st.nanosec:09d}"))
             pub.publish(Float64(data=x))
             state["n"] += 1
             state["next"] = (math.floor(t / period + 1e-6) + 1) * period

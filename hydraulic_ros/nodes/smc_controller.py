@@ -78,14 +78,14 @@ from collections import OrderedDict
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray
 
 from .. import topics
 from ..control.runtime import ControllerCore, FrictionEstimate, FrictionEstimatorCore
 from ..control.sliding_mode import GainError
 from .common import (COMMAND_QOS, SENSOR_QOS, SENSOR_QOS_LATEST, SETPOINT_QOS, TRAJECTORY_QOS, NodeStartupError,
-                     apply_rt_priority_from_env, declare_parameter, freeze_gc, parse_joint_state_raw,
-                     run_node)
+                     SENTINELS, SerializedTemplate, apply_realtime_from_env, declare_parameter, freeze_gc,
+                     parse_float64_multiarray_raw, parse_joint_state_raw, run_node, serialize_float64_multiarray)
 from .friction_estimator import RawSensorInput, SampleAssembler
 from .parameters import (GAIN_NAMES, accepted, controller_defaults, declare_gain_parameters, declare_plant_parameters,
                          gains_from, refused, validate_plant_change)
@@ -98,9 +98,10 @@ TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
 
 
 def trajectory_stamp(msg) -> float | None:
-    """Sample time (s) of a setpoint trajectory message: ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC``."""
+    """Sample time (s) of a setpoint trajectory message (or of its ``layout.dim[0].label`` string):
+    the label is ``stamp=SEC.NANOSEC``."""
     try:
-        lab = msg.layout.dim[0].label
+        lab = msg if isinstance(msg, str) else msg.layout.dim[0].label
         if lab.startswith("stamp="):
             sec, ns = lab[6:].split(".")
             return int(sec) + int(ns) * 1e-9
@@ -142,7 +143,7 @@ class SmcController(RawSensorInput, Node):
             # that estimate to the sample with the estimator's own step: consistent like
             # "stamp" without waiting for the third DDS hop (loop benchmark: rate ratio
             # 0.75 -> 0.97, p99 latency 1.02 -> 0.89 periods). Lockstep keeps "stamp".
-            sync = "catchup" if trig == "sample" else "stamp"
+            sync = "catchup" if trig in ("sample", "lockstep") else "stamp"
         if trig == "timer":
             sync = "latest"
         self.estimate_sync = sync
@@ -171,7 +172,8 @@ class SmcController(RawSensorInput, Node):
         self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, SENSOR_QOS_LATEST, raw=True)
         self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS_LATEST, raw=True)
         self._sub_sp = self.create_subscription(Float64, topics.SETPOINT, self._on_setpoint, SETPOINT_QOS)
-        self._sub_traj = self.create_subscription(Float64MultiArray, SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_QOS)
+        self._sub_traj = self.create_subscription(Float64MultiArray, SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_QOS,
+                                                  raw=True)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -186,6 +188,7 @@ class SmcController(RawSensorInput, Node):
         self.stale = False
         self.cycles = 0
         self._cmd = Float64()
+        self._t_cmd = SerializedTemplate(Float64(data=SENTINELS[0]), SENTINELS[:1], stamped=False)
         self._js_names = None
         self._js_index = None
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -241,9 +244,12 @@ class SmcController(RawSensorInput, Node):
             self.get_logger().info(f"setpoint {x:g} m")
         self.setpoint = x
 
-    def _on_trajectory(self, msg: Float64MultiArray) -> None:
-        t = trajectory_stamp(msg)
-        d = msg.data
+    def _on_trajectory(self, b) -> None:
+        try:
+            label, d = parse_float64_multiarray_raw(b)
+        except (struct.error, UnicodeDecodeError, ValueError):
+            label, d = "", ()
+        t = trajectory_stamp(label)
         L = self.params["stroke"]
         if t is None or len(d) < 4 or not all(math.isfinite(v) for v in d[:4]) or not 0.0 <= d[0] <= L:
             self.get_logger().warning(f"setpoint trajectory {list(d[:4])} (stamp {t}) refused: needs a stamp label, four "
@@ -329,7 +335,7 @@ class SmcController(RawSensorInput, Node):
             diag = [0.0] * N_DIAG
             diag[7] = 1.0
             diag[8] = self.setpoint if self.setpoint is not None else math.nan
-            self.pub_diag.publish(Float64MultiArray(data=diag))
+            self.pub_diag.publish(serialize_float64_multiarray(diag))
             return True
         return False
 
@@ -356,20 +362,18 @@ class SmcController(RawSensorInput, Node):
         ref = self.reference(key[0] + key[1] * 1e-9)
         out = self.core.compute(x_p, p1, p2, est, ref)
         u = float(out.u) if math.isfinite(out.u) else 0.0
-        self._cmd.data = u
-        self.pub_cmd.publish(self._cmd)
+        self.pub_cmd.publish(self._t_cmd.pack(u))
         self.cycles += 1
         if self.cycles % self.diag_every:
             return
-        diag = Float64MultiArray(data=[float(out.tracking_error), float(out.s), float(out.u_linear), float(out.u_robust),
-                                       float(out.f_hat), float(out.b), u, 0.0, float(ref[0])])
-        if labelled:  # the sample this cycle answers, for recorders: label "stamp=SEC.NANOSEC"
-            diag.layout.dim = [MultiArrayDimension(label=f"stamp={key[0]}.{key[1]:09d}", size=N_DIAG, stride=N_DIAG)]
-        self.pub_diag.publish(diag)
+        diag = (float(out.tracking_error), float(out.s), float(out.u_linear), float(out.u_robust), float(out.f_hat),
+                float(out.b), u, 0.0, float(ref[0]))
+        # labelled: the sample this cycle answers, for recorders: label "stamp=SEC.NANOSEC"
+        self.pub_diag.publish(serialize_float64_multiarray(diag, f"stamp={key[0]}.{key[1]:09d}" if labelled else ""))
 
 
 def main(args=None):
-    apply_rt_priority_from_env()
+    apply_realtime_from_env()
     return run_node(SmcController, args)
 
 

@@ -1,0 +1,104 @@
+"""Pre-serialized messages of the 1 kHz loop (common.SerializedTemplate) and the raw parsers read back
+exactly what rclpy's own serialization gives; the PM QoS latency request (no DDS here)."""
+import os
+import subprocess
+import struct
+import sys
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64
+
+from hydraulic_ros.nodes import common
+from hydraulic_ros.nodes.common import (SENTINELS, SerializedTemplate, make_joint_state, make_pressure,
+                                        parse_joint_state_raw, parse_pressure_raw, parse_stamp_raw)
+
+
+@pytest.mark.parametrize("sec,ns", [(0, 0), (1797173934, 674357451), (2**31 - 1, 999_999_999)])
+def test_templates_equal_rclpy_serialization(sec, ns):
+    js = SerializedTemplate(make_joint_state(0.0, SENTINELS[0], SENTINELS[1]), SENTINELS[:2])
+    b = js.pack(sec, ns, 0.0734, -2.5)
+    assert b == serialize_message(make_joint_state(_t(sec, ns), 0.0734, -2.5))
+    m = deserialize_message(b, JointState)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (sec, ns)
+    assert list(m.name) == ["piston", "spool"] and list(m.position) == [0.0734, -2.5]
+    assert parse_joint_state_raw(b)[:4] == (sec, ns, ("piston", "spool"), (0.0734, -2.5))
+    for frame in ("chamber_1", "chamber_2", "supply"):
+        p = SerializedTemplate(make_pressure(0.0, SENTINELS[0], frame), SENTINELS[:1])
+        b = p.pack(sec, ns, 1.234e6)
+        m = deserialize_message(b, FluidPressure)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.fluid_pressure) == (sec, ns, frame, 1.234e6)
+        assert parse_pressure_raw(b) == (sec, ns, 1.234e6)
+        assert parse_stamp_raw(b) == (sec, ns)
+    c = SerializedTemplate(Float64(data=SENTINELS[0]), SENTINELS[:1], stamped=False)
+    assert deserialize_message(c.pack(-7.25), Float64).data == -7.25
+    assert c.pack(3.0) == serialize_message(Float64(data=3.0))
+
+
+def _t(sec, ns):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=sec, nanosec=ns)
+
+
+def test_template_refuses_a_missing_or_repeated_sentinel():
+    with pytest.raises(ValueError, match="sentinel"):
+        SerializedTemplate(make_pressure(0.0, 1.0, "chamber_1"), SENTINELS[:1])
+    with pytest.raises(ValueError, match="exactly once"):
+        SerializedTemplate(make_joint_state(0.0, SENTINELS[0], SENTINELS[0]), SENTINELS[:1])
+
+
+def test_cpu_latency_request_refused_cleanly(monkeypatch):
+    def denied(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(common, "_CPU_LATENCY_FD", None)
+    monkeypatch.setattr(common.os, "open", denied)
+    assert common.hold_cpu_wakeup_latency(0) is False
+    for bad in ("", "fast", "-5"):
+        monkeypatch.setenv(common.CPU_LATENCY_ENV, bad)
+        assert common.apply_cpu_latency_from_env() is False
+
+
+DEV = "/dev/cpu_dma_latency"
+
+
+def test_cpu_latency_request_held_for_the_process_life():
+    """A child holding the request lowers the system's PM QoS CPU latency target (read back from the
+    device) to the requested value; without access the call reports False instead."""
+    child = subprocess.Popen([sys.executable, "-c", "import sys, time\n"
+                              "from hydraulic_ros.nodes.common import hold_cpu_wakeup_latency\n"
+                              "print(hold_cpu_wakeup_latency(7), flush=True); time.sleep(30)"],
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        held = child.stdout.readline().strip()
+        if not os.access(DEV, os.R_OK | os.W_OK):
+            assert held == "False"
+            return
+        assert held == "True"
+        with open(DEV, "rb") as fh:
+            assert struct.unpack("<i", fh.read(4))[0] <= 7
+    finally:
+        child.kill()
+        child.wait()
+
+
+@pytest.mark.parametrize("label", ["", "a", "ab", "abc", "abcd", "stamp=0.000000000", "stamp=1797173934.674357451"])
+@pytest.mark.parametrize("n", [0, 1, 4, 9])
+def test_float64_multiarray_bytes_round_trip(label, n):
+    """Diagnostics and setpoint trajectories: our CDR writer and reader against rclpy's (de)serializer
+    (padding bytes differ, rclpy leaves them uninitialised, so messages are compared, not bytes)."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from hydraulic_ros.nodes.common import parse_float64_multiarray_raw, serialize_float64_multiarray
+
+    vals = [1.5 * k - 3.25 for k in range(n)]
+    m = deserialize_message(serialize_float64_multiarray(vals, label), Float64MultiArray)
+    assert list(m.data) == vals
+    assert [(d.label, d.size, d.stride) for d in m.layout.dim] == ([(label, n, n)] if label else [])
+    ref = Float64MultiArray(data=vals)
+    if label:
+        ref.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n),
+                          MultiArrayDimension(label="second", size=1, stride=1)]  # only dim[0]'s label is read
+    assert parse_float64_multiarray_raw(serialize_message(ref)) == (label, tuple(vals))
