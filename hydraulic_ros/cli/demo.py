@@ -75,6 +75,15 @@ def print_table(report: dict) -> None:
         for r in report["robustness"]:
             print(f"{r['sigma1']:>10.3g} {r['stiction_scale']:>8.2f} {r['smc_steady_state_error_m'] * 1e3:>11.4f} "
                   f"{r['smc_rms_error_m'] * 1e3:>11.3f} {r['p_rms_error_m'] * 1e3:>9.3f}  {'yes' if r['meets'] else 'no: ' + r['why']}")
+    if "graph" in report:
+        g, ip = report["graph"], report["graph"].get("in_process_same_run") or {}
+        print("node graph over DDS (lockstep; step 4 s, then the sine from the step's end):")
+        for name, key, scale in (("step settling", "settling_time_s", 1.0), ("step steady-state error mm", "steady_state_error_m", 1e3)):
+            print(f"  {name}: graph {g['step'][key] * scale:.4f}, in process {ip['step'][key] * scale:.4f}" if ip.get("step") else "")
+        if ip.get("sine"):
+            print(f"  sine RMS error mm: graph {g['sine']['rms_error_m'] * 1e3:.4f}, in process {ip['sine']['rms_error_m'] * 1e3:.4f}")
+        print(f"  max |x_p graph - in process| {g['max_abs_diff_to_in_process_m']:.2g} m; lockstep "
+              f"{g['lockstep_real_time_factor']:.2f}x real time")
 
 
 def main_impl(argv=None) -> int:
@@ -102,7 +111,18 @@ def main_impl(argv=None) -> int:
             from .graph_demo import run_graph_demo
         except ImportError as exc:  # pragma: no cover - graph part not installed
             raise CliError(f"--graph needs the node graph: {exc}") from None
-        report["graph"] = {k: v for k, v in run_graph_demo(out_dir=args.plots).items() if not k.startswith("_")}
+        g = run_graph_demo(out_dir=args.plots)
+        run = g.get("_run", {})
+        report["graph"] = {k: v for k, v in g.items() if not k.startswith("_")}
+        # the same run in process (simulate_closed_loop: step, then the analytic sine), and the speed
+        report["graph"]["in_process_same_run"] = {"step": run.get("in_process", {}).get("step"),
+                                                  "sine": run.get("in_process", {}).get("sine_after_step")}
+        report["graph"]["max_abs_diff_to_in_process_m"] = run.get("in_process_max_abs_diff_m")
+        report["graph"]["lockstep_real_time_factor"] = run.get("lockstep_real_time_factor")
+        report["graph"]["wall_time_s"] = run.get("wall_time_s")
+        _progress(f"node graph: {run.get('sim_time_s', 0):.1f} s simulated, lockstep "
+                  f"{run.get('lockstep_real_time_factor', float('nan')):.2f}x real time, max |x_p - in-process| "
+                  f"{run.get('in_process_max_abs_diff_m', float('nan')):.2g} m")
     if args.plots:
         from .plots import draw_demo_plots
 

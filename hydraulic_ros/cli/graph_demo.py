@@ -257,6 +257,7 @@ class LockstepGraph:
         self.setpoints_seen: list = []
         self.clock = 0.0
         self.last_key = None
+        self.running_wall_s = 0.0  # wall time spent inside run_to (simulation running), for the speed figure
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         try:
@@ -337,8 +338,10 @@ class LockstepGraph:
             raise RuntimeError(f"plant_sim refused run_until: {reason}")
         last = (int(round(t_end / dt)) - 1) * dt
         wall = max(self.timeout, 10.0 * t_end)
+        t0 = time.monotonic()
         if not self.spin_until(lambda: self.last_key is not None and self.last_key >= _key(last), wall):
             raise RuntimeError(f"lockstep run stalled at t = {self.clock:g} s: " + self._died())
+        self.running_wall_s += time.monotonic() - t0
         self.spin_for(0.05)
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True) -> Proc:
@@ -422,13 +425,17 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
         g.spin_for(0.3)
         g.run_to(step_duration + sine_duration)
         t, x, sp, u = g.series()
+        running_wall_s = g.running_wall_s
         codes = g.close()
     t_wall = time.monotonic() - t_wall
     ms = t < step_duration
     metrics = {"step": step_metrics(t[ms], x[ms], start, target),
                "sine": sine_metrics(t[~ms], x[~ms], sine_reference(t[~ms], step_duration, offset))}
     run = {"wall_time_s": t_wall, "sim_time_s": float(t[-1] + 1e-3), "samples": int(t.size),
-           "real_time_factor": float((t[-1] + 1e-3) / t_wall), "exit_codes": codes, "log_dir": log_dir}
+           "real_time_factor": float((t[-1] + 1e-3) / t_wall),
+           # simulated s per wall s while the simulation runs (without process start-up and setpoint driving)
+           "lockstep_real_time_factor": float((t[-1] + 1e-3) / running_wall_s) if running_wall_s > 0 else float("nan"),
+           "exit_codes": codes, "log_dir": log_dir}
     if compare:
         # the controller's reference per sample: the held step, then the analytic sine with its derivatives
         # (what it extrapolates from /hydraulic/setpoint_trajectory; the recorded x_d = sp must agree)
