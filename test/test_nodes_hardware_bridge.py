@@ -130,7 +130,8 @@ def test_nan_command_refused(rig):
     away = 1.0 if st["x_p"] < 0.5 * 0.1524 else -1.0
     command_for(h, away, 0.1)
     st = status(h)
-    assert st["u_applied"] == pytest.approx(away, abs=DAC_STEP), st
+    # on a failure, the bridge's log says which safety rule held the valve (it logs every transition)
+    assert st["u_applied"] == pytest.approx(away, abs=DAC_STEP), (st, h.procs[1].output()[-1500:])
     h.cmd.publish(Float64(data=math.inf))
     h.spin_for(0.02)
     assert status(h)["u_applied"] == 0.0
