@@ -102,3 +102,16 @@ def test_float64_multiarray_bytes_round_trip(label, n):
         ref.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n),
                           MultiArrayDimension(label="second", size=1, stride=1)]  # only dim[0]'s label is read
     assert parse_float64_multiarray_raw(serialize_message(ref)) == (label, tuple(vals))
+
+
+def test_cpu_latency_request_released_after_the_block():
+    """The context-manager form (loop benchmark, lockstep graph driver) gives the request back."""
+    req = common.CpuWakeupLatency(9)
+    with req as held:
+        if os.access(DEV, os.R_OK | os.W_OK):
+            assert held is True and req.fd is not None
+            with open(DEV, "rb") as fh:
+                assert struct.unpack("<i", fh.read(4))[0] <= 9
+        else:
+            assert held is False
+    assert req.fd is None

@@ -81,11 +81,20 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
     $HYDRAULIC_ROS_RT_PRIORITY, else 50; 0 = normal scheduling; the estimator: :func:`estimator_priority`).
     ``cpu_latency_us``: PM QoS wake-up latency held by this process during the run (``-1``: none).
     Both are reported in the JSON with what the processes actually got."""
-    from ..nodes.common import hold_cpu_wakeup_latency
-    from .graph_demo import Proc, stop_all
+    from ..nodes.common import CpuWakeupLatency
 
-    latency_held = cpu_latency_us >= 0 and hold_cpu_wakeup_latency(cpu_latency_us)
     _warm_numba_cache()
+    request = CpuWakeupLatency(max(0, cpu_latency_us))
+    latency_held = cpu_latency_us >= 0 and request.__enter__()
+    try:
+        return _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync,
+                    int(cpu_latency_us) if latency_held else None)
+    finally:
+        request.release()
+
+
+def _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync, latency_us) -> dict:
+    from .graph_demo import Proc, stop_all
 
     if rt_priority is None:
         rt_priority = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0)
@@ -154,7 +163,7 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
         "trigger": trigger,
         "rt_priority": int(rt_priority),
         "scheduling": policies,
-        "cpu_wakeup_latency_us": int(cpu_latency_us) if latency_held else None,
+        "cpu_wakeup_latency_us": latency_us,
         "load_average_1min": os.getloadavg()[0],
     }
 

@@ -238,7 +238,7 @@ class LockstepGraph:
     """
 
     def __init__(self, log_dir: str | None = None, controller_params: dict | None = None, plant_params: dict | None = None,
-                 params_file: str | None = None, timeout: float = 60.0):
+                 params_file: str | None = None, timeout: float = 60.0, low_latency: bool = True):
         import rclpy
         from rclpy.experimental import EventsExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -258,6 +258,12 @@ class LockstepGraph:
         self.clock = 0.0
         self.last_key = None
         self.running_wall_s = 0.0  # wall time spent inside run_to (simulation running), for the speed figure
+        # lockstep is a chain of DDS wake-ups: hold the PM QoS wake-up latency at 0 while the graph runs
+        # (nodes.common.CpuWakeupLatency; ~2x faster on this KVM guest; no effect where not permitted)
+        from ..nodes.common import CpuWakeupLatency
+
+        self._latency = CpuWakeupLatency(0)
+        self.low_latency = bool(low_latency) and self._latency.__enter__()
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         try:
@@ -375,6 +381,7 @@ class LockstepGraph:
 
     def close(self) -> dict:
         codes = stop_all(self.procs)
+        self._latency.release()
         try:
             self.ex.shutdown()
             self.node.destroy_node()
@@ -405,14 +412,17 @@ def _ffill(a) -> None:
 
 
 def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_duration: float = 12.0,
-                   start: float = 0.05, params_file: str | None = None, compare: bool = True) -> dict:
-    """Run the lockstep graph demo; returns the metric dict (plus ``"_run"`` details)."""
+                   start: float = 0.05, params_file: str | None = None, compare: bool = True,
+                   low_latency: bool = True) -> dict:
+    """Run the lockstep graph demo; returns the metric dict (plus ``"_run"`` details).
+    ``low_latency``: hold the CPU wake-up latency request while the graph runs (see LockstepGraph)."""
     t_wall = time.monotonic()
     log_dir = out_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
     os.makedirs(log_dir, exist_ok=True)
     target = start + STEP
     offset = target - SINE["amplitude"] * math.sin(SINE["phase"])
-    with LockstepGraph(log_dir, plant_params={"initial_position": start}, params_file=params_file) as g:
+    with LockstepGraph(log_dir, plant_params={"initial_position": start}, params_file=params_file,
+                       low_latency=low_latency) as g:
         g.setpoint(["step", "--target", repr(target)])
         g.spin_for(0.3)
         g.run_to(step_duration)
@@ -426,6 +436,7 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
         g.run_to(step_duration + sine_duration)
         t, x, sp, u = g.series()
         running_wall_s = g.running_wall_s
+        low_latency_held = g.low_latency
         codes = g.close()
     t_wall = time.monotonic() - t_wall
     ms = t < step_duration
@@ -435,6 +446,7 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
            "real_time_factor": float((t[-1] + 1e-3) / t_wall),
            # simulated s per wall s while the simulation runs (without process start-up and setpoint driving)
            "lockstep_real_time_factor": float((t[-1] + 1e-3) / running_wall_s) if running_wall_s > 0 else float("nan"),
+           "cpu_wakeup_latency_held": low_latency_held,
            "exit_codes": codes, "log_dir": log_dir}
     if compare:
         # the controller's reference per sample: the held step, then the analytic sine with its derivatives

@@ -449,27 +449,54 @@ _CPU_LATENCY_FD = None
 CPU_LATENCY_ENV = "HYDRAULIC_ROS_CPU_LATENCY_US"
 
 
-def hold_cpu_wakeup_latency(us: int = 0) -> bool:
-    """Ask the kernel (PM QoS, ``/dev/cpu_dma_latency``: what cyclictest does before it measures) to keep
-    idle CPUs in states that wake within ``us`` microseconds, for as long as this process lives; 0 means
-    polling idle. On this KVM guest (cpuidle-haltpoll, guest halt polling off) waking a halted vCPU is
-    the largest single cost of a DDS hop: the loop benchmark's p50 latency 0.42 -> 0.27 periods with the
-    request held. Costs: idle CPUs spin. Returns False where not permitted (needs root or the device's
-    group); the request ends when the process exits."""
-    global _CPU_LATENCY_FD
-    if _CPU_LATENCY_FD is not None:
-        return True
+def _open_cpu_latency_request(us: int) -> int | None:
     try:
         fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
     except OSError:
-        return False
+        return None
     try:
         os.write(fd, _struct.pack("<i", max(0, int(us))))
     except OSError:
         os.close(fd)
-        return False
-    _CPU_LATENCY_FD = fd
-    return True
+        return None
+    return fd
+
+
+class CpuWakeupLatency:
+    """PM QoS CPU wake-up latency request (the kernel's ``/dev/cpu_dma_latency``, what cyclictest
+    holds while it measures) for the duration of a ``with`` block: idle CPUs stay in states that wake
+    within ``us`` microseconds; 0 means polling idle. ``with CpuWakeupLatency(0) as held:`` -- ``held``
+    is False where not permitted (needs root or the device's group); nothing else changes then.
+
+    Why: on this KVM guest (cpuidle-haltpoll, guest halt polling off) waking a halted vCPU is the
+    largest single cost of a DDS hop: loop benchmark p50 0.53 -> 0.28 periods, p99 0.95 -> 0.41-0.49
+    with the request held. Cost: idle CPUs spin (power), nothing else is slowed."""
+
+    def __init__(self, us: int = 0):
+        self.us = int(us)
+        self.fd = None
+
+    def __enter__(self) -> bool:
+        if self.fd is None:
+            self.fd = _open_cpu_latency_request(self.us)
+        return self.fd is not None
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
+def hold_cpu_wakeup_latency(us: int = 0) -> bool:
+    """:class:`CpuWakeupLatency` for the rest of this process's life (a node's ``main()``); False
+    where not permitted. The kernel drops the request when the process exits."""
+    global _CPU_LATENCY_FD
+    if _CPU_LATENCY_FD is None:
+        _CPU_LATENCY_FD = _open_cpu_latency_request(us)
+    return _CPU_LATENCY_FD is not None
 
 
 def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:

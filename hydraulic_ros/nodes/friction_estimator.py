@@ -21,9 +21,11 @@ time went into converting the three messages to Python objects; the sensor
 subscriptions are now ``raw=True`` (CDR bytes, read with ``struct`` by
 ``common.parse_*_raw``; 3 us for a JointState, 0.6 us for a FluidPressure vs
 ~10 us deserialization) with keep-last-1 QoS, and the estimate message is
-filled in place. CPU at 1 kHz: 29 % -> 16-18 %. In the realtime graph the
-controller does not wait for this estimate (``estimate_sync`` latest), so it
-runs beside the loop, not in it.
+filled in place. CPU at 1 kHz: 29 % -> 16-18 %. The controller does not wait
+for this estimate (``estimate_sync`` catchup: it advances the newest one to the
+sample with this node's step), so the estimator runs beside the loop, not in
+it (the loop benchmark runs it 10 below the loop's SCHED_FIFO priority); in
+lockstep plant_sim waits for each sample's estimate before the next sample.
 """
 from __future__ import annotations
 

@@ -37,17 +37,16 @@ about 2x the RMS error there. Refused with a warning, never used: non-finite
 values and values outside ``0..stroke``. Before the first setpoint the
 controller holds the first measured position.
 
-Estimate (``estimate_sync``): ``stamp`` waits for the friction estimate of the
-same sample (the in-process order; default in lockstep); ``catchup`` (default
-for trigger ``sample``) takes the newest published estimate and advances it to
-the current sample with the estimator's own numba step over the buffered
-samples (the same numbers as waiting, one DDS hop less; it uses the estimator
-settings of ``config/smc_controller.yaml``); ``latest``
-(opt-in; forced for trigger ``timer``) computes as soon as the sample's joint state
-and pressures are in, with the newest estimate if it is at most
-``estimate_max_age_periods`` (5) old (one sample old in steady state), else it
-waits for the sample's own. That takes the estimator out of the
-sensor-to-command path: two DDS hops instead of three (~130 us each here).
+Estimate (``estimate_sync``): ``catchup`` (default, real time and lockstep)
+takes the newest published estimate and advances it to the current sample with
+the estimator's own numba step over the buffered samples (the same numbers as
+waiting, to rounding, one DDS hop less; it uses the estimator settings of
+``config/smc_controller.yaml``); if the newest is more than
+``estimate_max_age_periods`` (5) older than the sample, it waits for the
+sample's own. ``stamp`` waits for the friction estimate of the same sample
+(the in-process order, three hops in series). ``latest`` (opt-in; forced for
+trigger ``timer``) uses the newest estimate as it is: an estimate a period old
+makes the boundary layer limit-cycle at K/eps = 1e4 1/s.
 
 Performance (loop benchmark): sensor and estimate subscriptions are
 ``raw=True`` (CDR read with ``struct``, see common.parse_*_raw: about half the
@@ -133,7 +132,7 @@ class SmcController(RawSensorInput, Node):
         sync = dp("estimate_sync", "auto", "stamp (wait for the friction estimate of the same sample: the in-process "
                   "order), latest (compute on the sensor sample with the newest estimate, one DDS hop less, but the "
                   "older estimate can make the boundary layer chatter), catchup (newest estimate advanced to the sample "
-                  "with the estimator's step), auto (catchup for trigger sample, else stamp)", read_only=True)
+                  "with the estimator's step), auto (catchup; latest for trigger timer)", read_only=True)
         if sync not in ESTIMATE_SYNCS:
             raise NodeStartupError(f"parameter estimate_sync: '{sync}' unknown; allowed: {', '.join(ESTIMATE_SYNCS)}")
         if sync == "auto":
@@ -142,7 +141,8 @@ class SmcController(RawSensorInput, Node):
             # cycle (measured: the piston stuck 2 mm short of a step). "catchup" advances
             # that estimate to the sample with the estimator's own step: consistent like
             # "stamp" without waiting for the third DDS hop (loop benchmark: rate ratio
-            # 0.75 -> 0.97, p99 latency 1.02 -> 0.89 periods). Lockstep keeps "stamp".
+            # 0.75 -> 0.97, p99 latency 1.02 -> 0.89 periods). In lockstep plant_sim waits
+            # for the estimate of each sample too, so estimator and controller run in parallel.
             sync = "catchup" if trig in ("sample", "lockstep") else "stamp"
         if trig == "timer":
             sync = "latest"
