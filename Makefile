@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/hydraulic-demo --json --plots demo_output --graph
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q -rR test
 
 bench: $(STAMP)
 	$(BIN)/hydraulic-bench sim --json

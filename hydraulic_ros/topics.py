@@ -11,7 +11,7 @@ state (piston position and spool position) and one FluidPressure per chamber.
 | ``/hydraulic/supply/pressure`` | sensor_msgs/FluidPressure | supply pressure, Pa gauge, where measured | sensor data |
 | ``/hydraulic/valve_command`` | std_msgs/Float64 | valve command u, V | reliable, depth 10 |
 | ``/hydraulic/setpoint`` | std_msgs/Float64 | piston setpoint x_ref, m (absolute) | reliable, transient local, depth 1 |
-| ``/hydraulic/setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it) | reliable, depth 1 |
+| ``/hydraulic/setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it, `--lead` ahead of the stamp) | reliable, depth 10 |
 | ``/hydraulic/friction_estimate`` | sensor_msgs/JointState | name ``[piston, bristle]``: position ``[x_hat m, z m]``, velocity ``[v_hat m/s, z' m/s]``, effort ``[F_f N, 0]`` | sensor data |
 | ``/hydraulic/controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order | sensor data |
 | ``/clock`` | rosgraph_msgs/Clock | simulated time (plant_sim in lockstep) | clock QoS |

@@ -68,7 +68,8 @@ def test_smc_beats_proportional_when_friction_differs(params):
 
 def test_estimate_catch_up_equals_waiting(params):
     """smc_controller's estimate_sync catchup: restoring a published estimate and stepping
-    over the following samples gives the estimator's own result for the newest sample."""
+    over the following samples gives the estimator's own result for the newest sample, bit for
+    bit (so the lockstep graph's run does not depend on how old the estimate it caught up from was)."""
     from hydraulic_ros.control.runtime import FrictionEstimatorCore
 
     r, _ = tr.run_step(params, tr.STEP_GAINS_1KHZ, 1.2)
@@ -82,6 +83,4 @@ def test_estimate_catch_up_equals_waiting(params):
             for j in range(k - lag + 1, k + 1):
                 got = other.update(*samples[j])
             want = published[k]
-            assert got.velocity == pytest.approx(want.velocity, rel=1e-9, abs=1e-12)
-            assert got.friction == pytest.approx(want.friction, rel=1e-9, abs=1e-9)
-            assert got.bristle == pytest.approx(want.bristle, rel=1e-9, abs=1e-15)
+            assert got == want, (k, lag, got, want)

@@ -115,3 +115,35 @@ def test_cpu_latency_request_released_after_the_block():
         else:
             assert held is False
     assert req.fd is None
+
+
+def test_controller_picks_the_trajectory_sample_by_stamp_not_arrival():
+    """Samples arrive ahead of time and out of order; the reference for a sensor sample at t is the
+    one stamped at or before t, extrapolated (here: exact for a cubic), whatever came in last."""
+    import rclpy
+
+    from hydraulic_ros.nodes.common import serialize_float64_multiarray
+    from hydraulic_ros.nodes.smc_controller import SmcController
+
+    def cubic(t):  # x_d = 0.05 + 0.01 t + 0.02 t^2 + 0.03 t^3 and its derivatives
+        return (0.05 + 0.01 * t + 0.02 * t * t + 0.03 * t ** 3, 0.01 + 0.04 * t + 0.09 * t * t, 0.04 + 0.18 * t, 0.18)
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = SmcController(context=ctx)
+        try:
+            for t in (0.10, 0.05, 0.00, 0.02, 0.07):  # arrival order != stamp order
+                node._on_trajectory(serialize_float64_multiarray(cubic(t), f"stamp=0.{int(round(t * 1e9)):09d}"))
+            for t in (0.0, 0.013, 0.05, 0.069, 0.099, 0.12):
+                assert node.reference(t) == pytest.approx(cubic(t), rel=1e-12, abs=1e-15)
+            # the choice follows the stamps: at 0.069 the base is 0.05, not the newest-arrived 0.07
+            node._traj[node._traj_t.index(0.05)] = (0.05, 0.0, 0.0, 0.0, 0.0)
+            assert node.reference(0.069)[0] == pytest.approx(0.0)
+            # a stream older than the timeout falls back to the held setpoint (derivatives 0)
+            node.setpoint = 0.08
+            assert node.reference(0.10 + node.traj_timeout + 0.01) == (0.08, 0.0, 0.0, 0.0)
+        finally:
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()

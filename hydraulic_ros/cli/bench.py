@@ -2,6 +2,7 @@
 
     hydraulic-bench sim [--json]       simulator: real-time factors, speed-up vs solve_ivp (Radau)
     hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
+    hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
     hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
 """
 from __future__ import annotations
@@ -65,19 +66,21 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "diagnose"])
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose"])
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20)")
+    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated)")
     ap.add_argument("--estimate-sync", choices=["stamp", "latest", "catchup"], default="catchup",
                     help="loop: controller waits for the estimate of the same sample (stamp), uses the newest (latest) "
                          "or advances the newest to the sample (catchup, default)")
     ap.add_argument("--cpu-latency-us", type=int, default=0,
-                    help="loop: hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
+                    help="loop, lockstep: hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
                          "does; 0 = polling idle, the default); -1: no request")
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="loop: SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
                          "0 = normal scheduling); the estimator runs 10 below")
     args = ap.parse_args(argv)
+    if args.duration is not None and not args.duration > 0:
+        raise CliError(f"--duration must be > 0 s, got {args.duration:g}")
     if args.what == "sim":
         res = bench_sim(args.duration or 10.0)
     elif args.what == "loop":
@@ -87,6 +90,12 @@ def main_impl(argv=None) -> int:
             raise CliError("--cpu-latency-us must be >= -1 and --rt-priority 0..99")
         res = run_loop_benchmark(duration_s=args.duration or 20.0, estimate_sync=args.estimate_sync,
                                  cpu_latency_us=args.cpu_latency_us, rt_priority=args.rt_priority)
+    elif args.what == "lockstep":
+        from .bench_loop import run_lockstep_benchmark
+
+        if args.cpu_latency_us < -1:
+            raise CliError("--cpu-latency-us must be >= -1")
+        res = run_lockstep_benchmark(sim_seconds=args.duration or 8.0, cpu_latency_us=args.cpu_latency_us)
     else:
         from .bench_diagnose import run_diagnose_benchmark
 

@@ -173,3 +173,24 @@ if __name__ == "__main__":
     import sys
 
     print(json.dumps(run_loop_benchmark(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0), indent=2))
+
+
+def run_lockstep_benchmark(sim_seconds: float = 8.0, cpu_latency_us: int = 0) -> dict:
+    """Steady-state speed of the lockstep graph (plant_sim lockstep, friction_estimator, smc_controller,
+    the recorder of graph_demo.LockstepGraph): a 20 mm step, 0.5 s of start-up, then ``sim_seconds``
+    timed. ``cpu_latency_us`` >= 0: the driver holds the wake-up latency request (its default)."""
+    _warm_numba_cache()
+    from .graph_demo import LockstepGraph
+
+    with LockstepGraph(low_latency=cpu_latency_us >= 0) as g:
+        g.setpoint(["step", "--target", "0.07"])
+        g.spin_for(0.3)
+        g.run_to(0.5)
+        t0 = time.monotonic()
+        g.run_to(0.5 + sim_seconds)
+        wall = time.monotonic() - t0
+        held = g.low_latency
+        samples = len(g.x_p)
+    return {"sim_time_s": sim_seconds, "wall_time_s": wall, "lockstep_real_time_factor": sim_seconds / wall,
+            "samples_recorded": samples, "cpu_wakeup_latency_us": 0 if held else None,
+            "load_average_1min": os.getloadavg()[0]}

@@ -33,8 +33,8 @@ from ..model.parameters import (
     IDX_A0, IDX_A1F, IDX_A2F, IDX_AREA1, IDX_AREA2, IDX_G, IDX_M, IDX_S0, IDX_S1, IDX_VS,
 )
 
-FE_X, FE_V, FE_Z, FE_F, FE_ZDOT, FE_XPREV, FE_INIT, FE_F_LUGRE, FE_A = range(9)
-N_FE = 9
+FE_X, FE_V, FE_Z, FE_F, FE_ZDOT, FE_XPREV, FE_INIT, FE_F_LUGRE, FE_A, FE_DRIVE = range(10)
+N_FE = 10
 
 # estimator configuration slots
 EC_METHOD, EC_BANDWIDTH, EC_FILTER_TAU, EC_L1, EC_L2, EC_L3 = range(6)
@@ -75,6 +75,12 @@ def estimator_config(method: str = "observer", observer_bandwidth: float = 100.0
     return c
 
 
+@njit(cache=True)
+def drive_force(p1, p2, P):
+    """Measured driving force p1 A1 - p2 A2 - m g [N] (eq. 3.30 without friction and inertia)."""
+    return p1 * P[IDX_AREA1] - p2 * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
+
+
 @njit(cache=True, error_model="numpy")
 def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     """One sample of the friction estimator (in place on ``est``).
@@ -83,7 +89,7 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     innovation; friction from eq. 3.30 and the measured pressures. Then the LuGre bristle state z over dt
     (exact exponential update of eq. 5.5) and the LuGre force (eq. 5.7) on the
     estimated velocity. ``est[FE_F]`` is the friction the controller uses."""
-    drive = p1 * P[IDX_AREA1] - p2 * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
+    drive = drive_force(p1, p2, P)
     if est[FE_INIT] == 0.0:
         est[FE_X] = x_meas
         est[FE_XPREV] = x_meas
@@ -94,10 +100,13 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
         est[FE_ZDOT] = 0.0
         est[FE_F_LUGRE] = 0.0
         est[FE_INIT] = 1.0
+        est[FE_DRIVE] = drive
         return
     m = P[IDX_M]
     if cfg[EC_METHOD] == 0.0:
-        a = est[FE_A]
+        # the acceleration state is carried as the friction it implies (F = drive - m a): the published
+        # estimate (F) and the sample's pressures then give it back bit for bit (the controller's catch-up)
+        a = (est[FE_DRIVE] - est[FE_F]) / m
         x_pred = est[FE_X] + dt * est[FE_V] + 0.5 * dt * dt * a
         v_pred = est[FE_V] + dt * a
         r = x_meas - x_pred
@@ -111,6 +120,7 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
         est[FE_V] += k * (v_raw - est[FE_V])
         est[FE_X] = x_meas
     est[FE_XPREV] = x_meas
+    est[FE_DRIVE] = drive
     v = est[FE_V]
     g = stribeck_g(v, P[IDX_A0], P[IDX_A1F], P[IDX_VS])
     est[FE_Z] = lugre_z_step(est[FE_Z], v, dt, P[IDX_S0], g)

@@ -239,9 +239,10 @@ SENSOR_QOS_LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliabi
                                durability=DurabilityPolicy.VOLATILE)
 """Sensor-data QoS for *subscriptions* of the control loop: best effort, keep only the newest sample
 (compatible with publishers on :data:`SENSOR_QOS`)."""
-TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
-"""``/hydraulic/setpoint_trajectory``: reliable, volatile, depth 1 (an old sample is worthless)."""
+"""``/hydraulic/setpoint_trajectory``: reliable, volatile, depth 10 (samples come ahead of their stamps,
+the controller keeps the ones it may still need)."""
 
 _CDR_LE = b"\x00\x01"
 _U32 = _struct.Struct("<I")

@@ -52,7 +52,9 @@ Clock modes (parameter ``clock_mode``):
     answered. ``run_until`` (sim s, < 0: forever) pauses the simulation at that
     time; it is a run-time parameter, so a driver can hold the plant, change
     setpoints, then let it run on. While paused or waiting, /clock is
-    re-published at 10 Hz so late joiners learn the time. No watchdog in
+    re-published at 10 Hz so late joiners learn the time (while running: the
+    last value, never a new one, so nothing sampling on /clock sees a
+    wall-timed tick). No watchdog in
     lockstep: simulated time stands still while nobody answers.
 
     plant_sim --ros-args -p clock_mode:=lockstep
@@ -100,7 +102,9 @@ from .common import (COMMAND_QOS, SENSOR_QOS_LATEST, NodeStartupError, apply_rea
                      SensorSamplePublisher, float_to_stamp, freeze_gc, parse_stamp_raw, run_node)
 from .parameters import accepted, declare_plant_parameters, refused, validate_plant_change
 
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # what rclpy's TimeSource subscribes with
+# what rclpy's TimeSource subscribes with. (Reliable /clock was tried: a lost sample held every later
+# one back until the writer's heartbeat repaired it, stalling `setpoint sine` for ~250 ms.)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 CLOCK_MODES = ("realtime", "lockstep")
 
 
@@ -170,6 +174,7 @@ class PlantSim(Node):
         self._t_end = None
         # lockstep: sample k is pending until its command (and, if waited for, its estimate) is in
         self._pending = False
+        self._clock_t = 0.0
         self._have_cmd = False
         self._have_est = False
         self._u_answer = 0.0
@@ -279,8 +284,9 @@ class PlantSim(Node):
     def _sim_time(self) -> float:
         return self.k * self.dt
 
-    def _publish_clock(self) -> None:
-        self.pub_clock.publish(ClockMsg(clock=float_to_stamp(self._sim_time())))
+    def _publish_clock(self, t: float | None = None) -> None:
+        self._clock_t = self._sim_time() if t is None else t
+        self.pub_clock.publish(ClockMsg(clock=float_to_stamp(self._clock_t)))
 
     def _lockstep_advance_or_pause(self, first: bool = False) -> None:
         if self._pending:
@@ -298,7 +304,10 @@ class PlantSim(Node):
         self._t_published = time.monotonic()
 
     def _lockstep_tick(self) -> None:
-        self._publish_clock()
+        # 10 Hz wall: late joiners learn the time. While running, the last /clock value again, never
+        # a new one: a wall-timed tick at some simulated time would add a timing-dependent sample
+        # to everything that samples on /clock (setpoint sine) and make runs differ
+        self._publish_clock(None if not self._pending else self._clock_t)
         if self._pending and time.monotonic() - self._t_published > self.resend_timeout:
             # best-effort sample (or its estimate) lost: same sample again (the state has not moved)
             self._publish_sample(*self._stamp_key, self._last_meas, resend=True)

@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     sn.add_argument("--offset", type=float, required=True, help="m")
     sn.add_argument("--duration", type=float, required=True, help="s, > 0")
     sn.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
+    sn.add_argument("--lead", type=float, default=0.25,
+                    help="publish each trajectory sample this many seconds before its stamp (default 0.25), so the "
+                         "controller always holds one for the current sample even when this process runs late")
     sn.add_argument("--no-trajectory", action="store_true",
                     help=f"do not publish {SETPOINT_TRAJECTORY} (derivatives); the controller then holds each sample")
     for p in (st, sn):
@@ -95,6 +98,8 @@ def _check(opts, stroke: float) -> str | None:
     for k in ("amplitude", "omega", "duration", "rate"):
         if getattr(opts, k) <= 0:
             return f"--{k} must be > 0, got {getattr(opts, k):g}"
+    if not 0.0 <= opts.lead <= 1.0:
+        return f"--lead must be 0..1 s, got {opts.lead:g}"
     lo, hi = opts.offset - opts.amplitude, opts.offset + opts.amplitude
     if lo < 0.0 or hi > stroke:
         return f"sine {lo:g}..{hi:g} m (offset +- amplitude) leaves the stroke 0..{stroke:g} m"
@@ -212,15 +217,24 @@ def _run(opts, stroke: float, ros_argv) -> int:
                 state["done"] = True
                 return
             x, v, a, j = sine_sample(opts, t)
-            if tpub is not None:  # first: the controller holds the Float64 only when no fresh trajectory is in
-                st = float_to_stamp(now if sim else now + wall_offset)
-                tpub.publish(serialize_float64_multiarray((x, v, a, j), f"stamp={st.sec}.{st.nanosec:09d}"))
+            if tpub is not None:  # first: the controller holds the Float64 only when no trajectory sample is in
+                # the sample for t + lead (at the start also 0 .. lead in eighths, so no sample is more than
+                # lead / 8 from the one before it): the controller extrapolates the newest sample stamped at or
+                # before each sensor sample, which is then always in already
+                first = state["n"] == 0 and opts.lead > 0
+                for tau in ([t + opts.lead * i / 8.0 for i in range(9)] if first else (t + opts.lead,)):
+                    if tau > opts.duration + 1e-9:
+                        continue
+                    st = float_to_stamp((now if sim else now + wall_offset) + (tau - t))
+                    tpub.publish(serialize_float64_multiarray(sine_sample(opts, tau), f"stamp={st.sec}.{st.nanosec:09d}"))
             pub.publish(Float64(data=x))
             state["n"] += 1
             state["next"] = (math.floor(t / period + 1e-6) + 1) * period
 
         if sim:
-            # sample on every /clock message (lockstep: once per simulated sample)
+            # sample on every /clock message (plant_sim lockstep: every clock_period of simulated time);
+            # best effort as /clock is published: a lost tick leaves out that tick's trajectory sample, and
+            # the controller extrapolates ~10 ms further from the one before (~1e-11 m here)
             from rclpy.qos import QoSProfile, ReliabilityPolicy
 
             node.create_subscription(ClockMsg, topics.CLOCK, lambda m: tick(stamp_to_float(m.clock)),

@@ -69,6 +69,7 @@ the reason, old value kept), taking effect on the next cycle.
 """
 from __future__ import annotations
 
+import bisect
 import math
 import struct
 import time
@@ -93,6 +94,7 @@ TRIGGERS = ("auto", "sample", "timer", "lockstep")
 ESTIMATE_SYNCS = ("auto", "stamp", "latest", "catchup")
 N_DIAG = len(topics.DIAGNOSTICS_FIELDS)
 SETPOINT_TRAJECTORY = topics.SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
+TRAJECTORY_KEEP = 64  # trajectory samples kept: at 100-1000 Hz more than --lead ahead plus the timeout
 TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
 
 
@@ -178,7 +180,8 @@ class SmcController(RawSensorInput, Node):
         self.add_post_set_parameters_callback(self._apply)
 
         self.setpoint = None
-        self.trajectory = None  # newest valid trajectory sample: (t, x_d, x_d', x_d'', x_d''')
+        self._traj_t = []  # stamps of the kept trajectory samples, ascending
+        self._traj = []  # (t, x_d and its three derivatives) per kept stamp
         self.latest = None  # (x_p, p1, p2, key) newest complete sample (timer mode)
         self.estimate = None
         self._est_key = None
@@ -255,7 +258,16 @@ class SmcController(RawSensorInput, Node):
             self.get_logger().warning(f"setpoint trajectory {list(d[:4])} (stamp {t}) refused: needs a stamp label, four "
                                       f"finite values and x_d inside the stroke 0..{L:g} m", throttle_duration_sec=2.0)
             return
-        self.trajectory = (t, float(d[0]), float(d[1]), float(d[2]), float(d[3]))
+        # kept sorted by stamp (samples come ahead of time, maybe out of order); a repeated stamp replaces
+        sample = (t, float(d[0]), float(d[1]), float(d[2]), float(d[3]))
+        i = bisect.bisect_left(self._traj_t, t)
+        if i < len(self._traj_t) and self._traj_t[i] == t:
+            self._traj[i] = sample
+        else:
+            self._traj_t.insert(i, t)
+            self._traj.insert(i, sample)
+            if len(self._traj_t) > TRAJECTORY_KEEP:
+                del self._traj_t[0], self._traj[0]
 
     def _on_estimate(self, b) -> None:
         try:
@@ -340,11 +352,15 @@ class SmcController(RawSensorInput, Node):
         return False
 
     def reference(self, t: float) -> tuple:
-        """(x_d, x_d', x_d'', x_d''') for a sensor sample at time t: the newest trajectory sample,
-        third-order Taylor-extrapolated from its stamp to t, while it is within
-        ``setpoint_trajectory_timeout`` of t; otherwise the held setpoint with derivatives 0."""
-        tr = self.trajectory
-        if tr is not None:
+        """(x_d, x_d', x_d'', x_d''') for a sensor sample at time t: the trajectory sample with the
+        newest stamp at or before t (the earliest one if all are later), third-order
+        Taylor-extrapolated from its stamp to t, while that is within ``setpoint_trajectory_timeout``;
+        otherwise the held setpoint with derivatives 0. Choosing by stamp, not by arrival, keeps the
+        lockstep graph independent of when the setpoint process's messages come in
+        (``setpoint sine`` publishes them ``--lead`` ahead)."""
+        ts = self._traj_t
+        if ts:
+            tr = self._traj[max(0, bisect.bisect_right(ts, t) - 1)]
             h = t - tr[0]
             if -self.traj_timeout <= h <= self.traj_timeout:
                 _, x, v, a, j = tr
