@@ -29,6 +29,7 @@ tests' ``rclpy.init()``.
 """
 from __future__ import annotations
 
+import gc
 import os
 import random
 import signal
@@ -178,7 +179,15 @@ class Collector(list):
 
     def __init__(self, node, msg_type, topic: str, qos):
         super().__init__()
-        self.sub = node.create_subscription(msg_type, topic, lambda m: self.append((time.monotonic(), m)), qos)
+        self.sub = node.create_subscription(msg_type, topic, self._on_msg, qos)
+
+    def _on_msg(self, m) -> None:
+        self.append((time.monotonic(), m))
+        if len(self) % 1000 == 0:
+            # a module-scoped rig collects ~4000 messages/s for minutes; full garbage collections over
+            # all of them paused this process for tens of ms (command gaps near the bridge's 50 ms
+            # watchdog). Frozen objects are never scanned again (they stay alive here anyway).
+            gc.freeze()
 
     def msgs(self) -> list:
         return [m for _, m in self]
@@ -242,11 +251,17 @@ class RosHarness:
         """Publish ``msg`` every ``period`` s while spinning, until ``predicate()`` or timeout."""
         end = time.monotonic() + timeout
         nxt = 0.0
-        while time.monotonic() < end:
-            if predicate():
-                return True
-            if time.monotonic() >= nxt:
-                pub.publish(msg)
-                nxt = time.monotonic() + period
-            self.executor.spin_once(timeout_sec=min(0.005, period))
-        return bool(predicate())
+        was_enabled = gc.isenabled()
+        gc.disable()  # a collection pause here is a gap in the command stream (watchdog tests)
+        try:
+            while time.monotonic() < end:
+                if predicate():
+                    return True
+                if time.monotonic() >= nxt:
+                    pub.publish(msg)
+                    nxt = time.monotonic() + period
+                self.executor.spin_once(timeout_sec=min(0.005, period))
+            return bool(predicate())
+        finally:
+            if was_enabled:
+                gc.enable()
