@@ -83,14 +83,22 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
     Both are reported in the JSON with what the processes actually got."""
     from ..nodes.common import CpuWakeupLatency
 
+    from .bench_echo import measure_round_trip
+
     _warm_numba_cache()
     request = CpuWakeupLatency(max(0, cpu_latency_us))
     latency_held = cpu_latency_us >= 0 and request.__enter__()
+    prio = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0) if rt_priority is None else int(rt_priority)
     try:
-        return _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync,
-                    int(cpu_latency_us) if latency_held else None)
+        # the machine's own two-hop DDS round trip right now (bench_echo): the floor under the loop's latency
+        baseline = measure_round_trip(rt_priority=prio)
+        res = _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync,
+                   int(cpu_latency_us) if latency_held else None)
     finally:
         request.release()
+    res["baseline_round_trip_p50_period_fraction"] = baseline["p50_ms"] * 1e-3 * rate_hz
+    res["baseline_round_trip_p99_period_fraction"] = baseline["p99_ms"] * 1e-3 * rate_hz
+    return res
 
 
 def _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync, latency_us) -> dict:

@@ -1,0 +1,14 @@
+"""The loop benchmark's baseline: the echo process answers every ping over real DDS."""
+import pytest
+import rosutil  # noqa: F401 - isolated ROS_DOMAIN_ID, localhost discovery
+
+from hydraulic_ros.cli.bench_echo import measure_round_trip
+
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
+
+
+def test_round_trip_answers_every_ping(tmp_path):
+    r = measure_round_trip(n=200, rate_hz=500.0, log_dir=str(tmp_path))
+    assert r["pings"] == 200 and r["lost"] == 0
+    # two DDS hops between processes: more than a microsecond, far less than the 0.1 s give-up
+    assert 1e-3 < r["p50_ms"] <= r["p99_ms"] < 100.0
