@@ -32,7 +32,6 @@ from __future__ import annotations
 import gc
 import os
 import random
-import signal
 import socket
 import subprocess
 import sys
@@ -51,6 +50,9 @@ ROS_ENV = {
     "RCUTILS_COLORIZED_OUTPUT": "0",
 }
 os.environ.update(ROS_ENV)
+
+# the package's own child-process helpers (no rclpy at import): the tests use them as they are
+from hydraulic_ros.cli.graph_demo import ChildProcess, ros_value, stop_all  # noqa: E402,F401 (stop_all: re-exported)
 
 
 def ros_env(extra: dict | None = None) -> dict:
@@ -77,33 +79,12 @@ def free_udp_ports(n: int = 1) -> list[int]:
             s.close()
 
 
-def _ros_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-class NodeProcess:
-    """A node or tool running in a subprocess; output goes to ``log_path``."""
-
-    def __init__(self, cmd: list[str], env: dict, log_path: str, name: str):
-        self.cmd, self.name, self.log_path = cmd, name, log_path
-        self._log = open(log_path, "wb")
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT, cwd=ROOT,
-                                     start_new_session=True)
+class NodeProcess(ChildProcess):
+    """A node or tool running in a subprocess; output goes to ``log_path`` (graph_demo.ChildProcess)."""
 
     @property
     def returncode(self) -> int | None:
         return self.proc.poll()
-
-    def output(self) -> str:
-        """Everything the process printed so far (stdout and stderr)."""
-        if not self._log.closed:
-            self._log.flush()
-        with open(self.log_path, "rb") as fh:
-            return fh.read().decode("utf-8", "replace")
 
     def wait_for_output(self, text: str, timeout: float = 15.0) -> bool:
         """True once ``text`` appears in the output; False on timeout or if the process died."""
@@ -115,20 +96,6 @@ class NodeProcess:
                 return text in self.output()
             time.sleep(0.05)
         return False
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> int:
-        """Send ``sig``, wait up to ``timeout`` s, then SIGKILL. Returns the exit code."""
-        if self.proc.poll() is None:
-            try:
-                self.proc.send_signal(sig)
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=5.0)
-            except ProcessLookupError:
-                pass
-        self._log.close()
-        return self.proc.returncode
 
 
 def start_node(module: str, args: Iterable[str] = (), *, ros_params: dict | None = None,
@@ -145,27 +112,13 @@ def start_node(module: str, args: Iterable[str] = (), *, ros_params: dict | None
     if params_file:
         extra += ["--params-file", params_file]
     for k, v in (ros_params or {}).items():
-        extra += ["-p", f"{k}:={_ros_value(v)}"]
+        extra += ["-p", f"{k}:={ros_value(v)}"]
     if extra:
         cmd += ["--ros-args", *extra]
     name = name or module.rsplit(".", 1)[-1]
     log_dir = log_dir or tempfile.mkdtemp(prefix="rosutil_")
     log_path = os.path.join(str(log_dir), f"{name}_{os.getpid()}_{time.monotonic_ns()}.log")
     return NodeProcess(cmd, ros_env(env), log_path, name)
-
-
-def stop_all(procs: Iterable[NodeProcess], sig: int = signal.SIGINT) -> dict[str, int]:
-    """Stop every process (SIGINT, then SIGKILL after 5 s); returns name -> exit code. Use in ``finally``."""
-    codes = {}
-    for p in procs:
-        try:
-            codes[p.name] = p.stop(sig)
-        except Exception:  # noqa: BLE001 - teardown must reach every process
-            try:
-                p.proc.kill()
-            except Exception:  # noqa: BLE001
-                pass
-    return codes
 
 
 def run_tool(module: str, args: Iterable[str] = (), timeout: float = 30.0, env: dict | None = None):

@@ -53,7 +53,7 @@ def test_cpu_latency_request_refused_cleanly(monkeypatch):
     def denied(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(common, "_CPU_LATENCY_FD", None)
+    monkeypatch.setattr(common, "_PROCESS_LATENCY_REQUEST", None)
     monkeypatch.setattr(common.os, "open", denied)
     assert common.hold_cpu_wakeup_latency(0) is False
     for bad in ("", "fast", "-5"):
@@ -138,7 +138,7 @@ def test_controller_picks_the_trajectory_sample_by_stamp_not_arrival():
             for t in (0.0, 0.013, 0.05, 0.069, 0.099, 0.12):
                 assert node.reference(t) == pytest.approx(cubic(t), rel=1e-12, abs=1e-15)
             # the choice follows the stamps: at 0.069 the base is 0.05, not the newest-arrived 0.07
-            node._traj[node._traj_t.index(0.05)] = (0.05, 0.0, 0.0, 0.0, 0.0)
+            node._traj[[s[0] for s in node._traj].index(0.05)] = (0.05, 0.0, 0.0, 0.0, 0.0)
             assert node.reference(0.069)[0] == pytest.approx(0.0)
             # a stream older than the timeout falls back to the held setpoint (derivatives 0)
             node.setpoint = 0.08

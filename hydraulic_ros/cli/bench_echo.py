@@ -50,9 +50,10 @@ def measure_round_trip(n: int = 2000, rate_hz: float = 1000.0, log_dir: str | No
     from rclpy.experimental import EventsExecutor
     from std_msgs.msg import Float64
 
+    from ..nodes.common import RT_PRIORITY_ENV
     from .graph_demo import Proc
 
-    env = {"HYDRAULIC_ROS_RT_PRIORITY": str(rt_priority)}
+    env = {RT_PRIORITY_ENV: str(rt_priority)}
     echo = Proc("hydraulic_ros.cli.bench_echo", log_dir=log_dir, name="bench_echo", env=env)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -32,8 +32,10 @@ import time
 
 import numpy as np
 
+from ..nodes.common import RT_PRIORITY_ENV
+
 TICKS = os.sysconf("SC_CLK_TCK")
-RT_ENV = "HYDRAULIC_ROS_RT_PRIORITY"
+RT_ENV = RT_PRIORITY_ENV  # read by the nodes' main() before rclpy.init
 DEFAULT_RT_PRIORITY = 50
 
 
@@ -88,11 +90,12 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
     _warm_numba_cache()
     request = CpuWakeupLatency(max(0, cpu_latency_us))
     latency_held = cpu_latency_us >= 0 and request.__enter__()
-    prio = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0) if rt_priority is None else int(rt_priority)
+    if rt_priority is None:
+        rt_priority = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0)
     try:
         # the machine's own two-hop DDS round trip right now (bench_echo): the floor under the loop's latency
-        baseline = measure_round_trip(rt_priority=prio)
-        res = _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync,
+        baseline = measure_round_trip(rt_priority=rt_priority)
+        res = _run(duration_s, rate_hz, trigger, warmup_s, int(rt_priority), estimate_sync,
                    int(cpu_latency_us) if latency_held else None)
     finally:
         request.release()
@@ -104,25 +107,18 @@ def run_loop_benchmark(duration_s: float = 20.0, rate_hz: float = 1000.0, trigge
 def _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync, latency_us) -> dict:
     from .graph_demo import Proc, stop_all
 
-    if rt_priority is None:
-        rt_priority = int(os.environ.get(RT_ENV, DEFAULT_RT_PRIORITY) or 0)
     log_dir = tempfile.mkdtemp(prefix="hydraulic_bench_loop_")
     lat_path = os.path.join(log_dir, "latency.npz")
     procs = []
-    old_env = os.environ.get(RT_ENV)
-    os.environ[RT_ENV] = str(int(rt_priority))  # read by the nodes' main() before rclpy.init
+    loop_env = {RT_ENV: str(rt_priority)}
     try:
         plant = Proc("hydraulic_ros.nodes.plant_sim", params={"sample_rate": float(rate_hz), "latency_log": lat_path},
-                     log_dir=log_dir)
+                     log_dir=log_dir, env=loop_env)
         procs.append(plant)
         procs.append(Proc("hydraulic_ros.nodes.friction_estimator", params={"sample_rate": float(rate_hz)}, log_dir=log_dir,
                           env={RT_ENV: str(estimator_priority(rt_priority, estimate_sync))}))
         procs.append(Proc("hydraulic_ros.nodes.smc_controller", params={"control_rate": float(rate_hz), "trigger": trigger, "estimate_sync": estimate_sync},
-                          log_dir=log_dir))
-        if old_env is None:
-            os.environ.pop(RT_ENV, None)
-        else:
-            os.environ[RT_ENV] = old_env
+                          log_dir=log_dir, env=loop_env))
         sp = Proc("hydraulic_ros.nodes.setpoint", args=["sine", "--amplitude", "0.02", "--omega", "0.5", "--phase", "0.785",
                                                          "--offset", "0.06", "--duration", str(duration_s + warmup_s + 30)],
                   log_dir=log_dir, name="setpoint")
@@ -140,10 +136,6 @@ def _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync, lat
         ns1 = time.monotonic_ns()
         plant.stop()  # writes the latency log
     finally:
-        if old_env is None:
-            os.environ.pop(RT_ENV, None)
-        else:
-            os.environ[RT_ENV] = old_env
         stop_all(procs)
     st = np.load(lat_path)
     pub, lat = st["pub_ns"], st["latency_ns"]
@@ -176,13 +168,6 @@ def _run(duration_s, rate_hz, trigger, warmup_s, rt_priority, estimate_sync, lat
     }
 
 
-if __name__ == "__main__":
-    import json
-    import sys
-
-    print(json.dumps(run_loop_benchmark(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0), indent=2))
-
-
 def run_lockstep_benchmark(sim_seconds: float = 8.0, cpu_latency_us: int = 0) -> dict:
     """Steady-state speed of the lockstep graph (plant_sim lockstep, friction_estimator, smc_controller,
     the recorder of graph_demo.LockstepGraph): a 20 mm step, 0.5 s of start-up, then ``sim_seconds``
@@ -202,3 +187,10 @@ def run_lockstep_benchmark(sim_seconds: float = 8.0, cpu_latency_us: int = 0) ->
     return {"sim_time_s": sim_seconds, "wall_time_s": wall, "lockstep_real_time_factor": sim_seconds / wall,
             "samples_recorded": samples, "cpu_wakeup_latency_us": 0 if held else None,
             "load_average_1min": os.getloadavg()[0]}
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    print(json.dumps(run_loop_benchmark(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0), indent=2))

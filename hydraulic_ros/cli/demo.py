@@ -78,8 +78,10 @@ def print_table(report: dict) -> None:
     if "graph" in report:
         g, ip = report["graph"], report["graph"].get("in_process_same_run") or {}
         print("node graph over DDS (lockstep; step 4 s, then the sine from the step's end):")
-        for name, key, scale in (("step settling", "settling_time_s", 1.0), ("step steady-state error mm", "steady_state_error_m", 1e3)):
-            print(f"  {name}: graph {g['step'][key] * scale:.4f}, in process {ip['step'][key] * scale:.4f}" if ip.get("step") else "")
+        if ip.get("step"):
+            for name, key, scale in (("step settling", "settling_time_s", 1.0),
+                                     ("step steady-state error mm", "steady_state_error_m", 1e3)):
+                print(f"  {name}: graph {g['step'][key] * scale:.4f}, in process {ip['step'][key] * scale:.4f}")
         if ip.get("sine"):
             print(f"  sine RMS error mm: graph {g['sine']['rms_error_m'] * 1e3:.4f}, in process {ip['sine']['rms_error_m'] * 1e3:.4f}")
         print(f"  max |x_p graph - in process| {g['max_abs_diff_to_in_process_m']:.2g} m; lockstep "

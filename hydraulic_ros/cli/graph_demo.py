@@ -61,31 +61,21 @@ def node_env(extra: dict | None = None) -> dict:
     return env
 
 
-def _ros_value(v) -> str:
+def ros_value(v) -> str:
+    """A parameter value as ``-p name:=VALUE`` wants it (``true``/``false``, floats with a point)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     return repr(v) if isinstance(v, float) else str(v)
 
 
-class Proc:
-    """A node or tool in its own process (own session, output to a log file)."""
+class ChildProcess:
+    """A command in its own process and session, stdout and stderr to ``log_path``, run from the
+    repository root (shared with the test suite's ``rosutil.NodeProcess``)."""
 
-    def __init__(self, module: str, args=(), params: dict | None = None, params_file: str | None = None,
-                 log_dir: str | None = None, name: str | None = None, env: dict | None = None):
-        self.name = name or module.rsplit(".", 1)[-1]
-        cmd = [sys.executable, "-m", module, *args]
-        ros = []
-        if params_file:
-            ros += ["--params-file", params_file]
-        for k, v in (params or {}).items():
-            ros += ["-p", f"{k}:={_ros_value(v)}"]
-        if ros:
-            cmd += ["--ros-args", *ros]
-        self.cmd = cmd
-        log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
-        self.log_path = os.path.join(log_dir, f"{self.name}_{time.monotonic_ns()}.log")
-        self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(cmd, env=node_env(env), stdout=self._log, stderr=subprocess.STDOUT,
+    def __init__(self, cmd: list[str], env: dict, log_path: str, name: str):
+        self.cmd, self.name, self.log_path = cmd, name, log_path
+        self._log = open(log_path, "wb")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, cwd=ROOT)
 
     @property
@@ -93,7 +83,9 @@ class Proc:
         return self.proc.pid
 
     def output(self) -> str:
-        self._log.flush()
+        """Everything the process printed so far (stdout and stderr)."""
+        if not self._log.closed:
+            self._log.flush()
         with open(self.log_path, "rb") as fh:
             return fh.read().decode("utf-8", "replace")
 
@@ -118,11 +110,31 @@ class Proc:
         return self.proc.returncode
 
 
-def stop_all(procs) -> dict:
+class Proc(ChildProcess):
+    """A module of this package (``python -m MODULE``) in its own process, with ``--ros-args``
+    from ``params`` / ``params_file`` and :func:`node_env` plus ``env``."""
+
+    def __init__(self, module: str, args=(), params: dict | None = None, params_file: str | None = None,
+                 log_dir: str | None = None, name: str | None = None, env: dict | None = None):
+        name = name or module.rsplit(".", 1)[-1]
+        cmd = [sys.executable, "-m", module, *args]
+        ros = []
+        if params_file:
+            ros += ["--params-file", params_file]
+        for k, v in (params or {}).items():
+            ros += ["-p", f"{k}:={ros_value(v)}"]
+        if ros:
+            cmd += ["--ros-args", *ros]
+        log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
+        super().__init__(cmd, node_env(env), os.path.join(log_dir, f"{name}_{time.monotonic_ns()}.log"), name)
+
+
+def stop_all(procs, sig=signal.SIGINT) -> dict:
+    """Stop every process (``sig``, SIGKILL after 5 s); name -> exit code. Use in ``finally``."""
     codes = {}
     for p in procs:
         try:
-            codes[p.name] = p.stop()
+            codes[p.name] = p.stop(sig)
         except Exception:  # noqa: BLE001 - reach every child
             try:
                 p.proc.kill()
@@ -263,10 +275,10 @@ class LockstepGraph:
         from ..nodes.common import CpuWakeupLatency
 
         self._latency = CpuWakeupLatency(0)
-        self.low_latency = bool(low_latency) and self._latency.__enter__()
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         try:
+            self.low_latency = bool(low_latency) and self._latency.__enter__()
             self.node = rclpy.create_node("graph_demo_recorder", context=self.context)
             self.ex = EventsExecutor(context=self.context)  # spin_once/spin_until_future_complete with timeouts only
             self.ex.add_node(self.node)

@@ -10,9 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.parameters import IDX_M
 from .estimators import (
-    FE_A, FE_DRIVE, FE_F, FE_F_LUGRE, FE_INIT, FE_V, FE_X, FE_XPREV, FE_Z, FE_ZDOT, N_FE, drive_force, estimator_config,
+    FE_DRIVE, FE_F, FE_F_LUGRE, FE_INIT, FE_V, FE_X, FE_XPREV, FE_Z, FE_ZDOT, N_FE, drive_force, estimator_config,
     friction_estimator_step,
 )
 from .proportional import ProportionalGains
@@ -68,9 +67,8 @@ class FrictionEstimatorCore:
         st[:] = 0.0
         st[FE_X], st[FE_V], st[FE_Z], st[FE_ZDOT] = estimate.position, estimate.velocity, estimate.bristle, estimate.bristle_rate
         st[FE_F], st[FE_F_LUGRE], st[FE_XPREV], st[FE_INIT] = estimate.friction, estimate.friction_lugre, x_p, 1.0
-        P = self.P
-        st[FE_DRIVE] = drive_force(float(p1), float(p2), P)  # the estimator's own (numba) arithmetic
-        st[FE_A] = (st[FE_DRIVE] - estimate.friction) / P[IDX_M]
+        # the step takes the acceleration from FE_F and FE_DRIVE (the estimator's own numba arithmetic)
+        st[FE_DRIVE] = drive_force(float(p1), float(p2), self.P)
 
     def update(self, x_p: float, p1: float, p2: float) -> FrictionEstimate:
         friction_estimator_step(self.state, float(x_p), float(p1), float(p2), self.dt, self.P, self.cfg)

@@ -248,6 +248,7 @@ _CDR_LE = b"\x00\x01"
 _U32 = _struct.Struct("<I")
 _STAMP = _struct.Struct("<iI")
 _STAMP_BE = _struct.Struct(">iI")
+_D = _struct.Struct("<d")
 _DD = _struct.Struct("<dd")
 
 
@@ -385,8 +386,9 @@ class SensorSamplePublisher:
 
 def serialize_float64_multiarray(values, label: str = "") -> bytes:
     """std_msgs/Float64MultiArray as CDR bytes, with one ``layout.dim`` (``label``, size = stride =
-    len(values)) if ``label`` is given, else none; the same bytes as rclpy's serialize_message, without
-    building the message objects (~25 us per message in the controller's loop)."""
+    len(values)) if ``label`` is given, else none; what rclpy's serialize_message gives except in the
+    padding bytes (zeros here, left uninitialised there), without building the message objects
+    (60 us per diagnostics message in the controller's loop, 3 us as bytes)."""
     n = len(values)
     parts = [_CDR_LE, b"\x00\x00"]
     if label:
@@ -435,7 +437,6 @@ def parse_float64_multiarray_raw(b) -> tuple[str, tuple]:
 
 SENTINELS = tuple(1.2345678901234567e-300 * (i + 2) for i in range(8))
 """Distinct float64 values that cannot occur in real data, for :class:`SerializedTemplate` fields."""
-_D = _struct.Struct("<d")
 
 
 def freeze_gc() -> None:
@@ -446,8 +447,8 @@ def freeze_gc() -> None:
     _gc.freeze()
 
 
-_CPU_LATENCY_FD = None
 CPU_LATENCY_ENV = "HYDRAULIC_ROS_CPU_LATENCY_US"
+RT_PRIORITY_ENV = "HYDRAULIC_ROS_RT_PRIORITY"
 
 
 def _open_cpu_latency_request(us: int) -> int | None:
@@ -491,13 +492,16 @@ class CpuWakeupLatency:
             self.fd = None
 
 
+_PROCESS_LATENCY_REQUEST: CpuWakeupLatency | None = None
+
+
 def hold_cpu_wakeup_latency(us: int = 0) -> bool:
     """:class:`CpuWakeupLatency` for the rest of this process's life (a node's ``main()``); False
     where not permitted. The kernel drops the request when the process exits."""
-    global _CPU_LATENCY_FD
-    if _CPU_LATENCY_FD is None:
-        _CPU_LATENCY_FD = _open_cpu_latency_request(us)
-    return _CPU_LATENCY_FD is not None
+    global _PROCESS_LATENCY_REQUEST
+    if _PROCESS_LATENCY_REQUEST is None or _PROCESS_LATENCY_REQUEST.fd is None:
+        _PROCESS_LATENCY_REQUEST = CpuWakeupLatency(us)
+    return _PROCESS_LATENCY_REQUEST.__enter__()
 
 
 def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:
@@ -513,7 +517,7 @@ def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:
     return us >= 0 and hold_cpu_wakeup_latency(us)
 
 
-def apply_rt_priority_from_env(var: str = "HYDRAULIC_ROS_RT_PRIORITY") -> int:
+def apply_rt_priority_from_env(var: str = RT_PRIORITY_ENV) -> int:
     """Opt-in real-time scheduling: if ``$HYDRAULIC_ROS_RT_PRIORITY`` is 1..99, switch this thread to
     SCHED_FIFO at that priority *before* rclpy.init, so the DDS and executor threads created later inherit
     it. Returns the priority applied (0: none; failures, e.g. no CAP_SYS_NICE, are ignored)."""

@@ -41,7 +41,7 @@ Clock modes (parameter ``clock_mode``):
 
     Two DDS hops per cycle instead of three (plant -> estimator -> controller
     -> plant in series, before); the catch-up reproduces the estimator's
-    numbers to rounding (test_control_smc), so the run stays the in-process
+    numbers bit for bit (test_control_smc), so the run stays the in-process
     one. Measured: README, Performance.
 
     This is the order of the in-process simulator (measure -> estimator ->

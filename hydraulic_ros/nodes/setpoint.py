@@ -216,7 +216,7 @@ def _run(opts, stroke: float, ros_argv) -> int:
             if t > opts.duration + 1e-9:
                 state["done"] = True
                 return
-            x, v, a, j = sine_sample(opts, t)
+            x = sine_sample(opts, t)[0]
             if tpub is not None:  # first: the controller holds the Float64 only when no trajectory sample is in
                 # the sample for t + lead (at the start also 0 .. lead in eighths, so no sample is more than
                 # lead / 8 from the one before it): the controller extrapolates the newest sample stamped at or

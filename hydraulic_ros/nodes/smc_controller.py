@@ -40,7 +40,7 @@ controller holds the first measured position.
 Estimate (``estimate_sync``): ``catchup`` (default, real time and lockstep)
 takes the newest published estimate and advances it to the current sample with
 the estimator's own numba step over the buffered samples (the same numbers as
-waiting, to rounding, one DDS hop less; it uses the estimator settings of
+waiting, bit for bit, one DDS hop less; it uses the estimator settings of
 ``config/smc_controller.yaml``); if the newest is more than
 ``estimate_max_age_periods`` (5) older than the sample, it waits for the
 sample's own. ``stamp`` waits for the friction estimate of the same sample
@@ -98,11 +98,13 @@ TRAJECTORY_KEEP = 64  # trajectory samples kept: at 100-1000 Hz more than --lead
 TRAJECTORY_FIELDS = ("x_d_m", "x_d_dot_m_s", "x_d_ddot_m_s2", "x_d_dddot_m_s3")
 
 
-def trajectory_stamp(msg) -> float | None:
-    """Sample time (s) of a setpoint trajectory message (or of its ``layout.dim[0].label`` string):
-    the label is ``stamp=SEC.NANOSEC``."""
+def _stamp_of(sample) -> float:
+    return sample[0]
+
+
+def trajectory_stamp(lab: str) -> float | None:
+    """Sample time (s) from a setpoint trajectory's ``layout.dim[0].label``, ``stamp=SEC.NANOSEC``."""
     try:
-        lab = msg if isinstance(msg, str) else msg.layout.dim[0].label
         if lab.startswith("stamp="):
             sec, ns = lab[6:].split(".")
             return int(sec) + int(ns) * 1e-9
@@ -180,8 +182,7 @@ class SmcController(RawSensorInput, Node):
         self.add_post_set_parameters_callback(self._apply)
 
         self.setpoint = None
-        self._traj_t = []  # stamps of the kept trajectory samples, ascending
-        self._traj = []  # (t, x_d and its three derivatives) per kept stamp
+        self._traj = []  # kept trajectory samples (t, x_d and its three derivatives), ascending in t
         self.latest = None  # (x_p, p1, p2, key) newest complete sample (timer mode)
         self.estimate = None
         self._est_key = None
@@ -190,7 +191,6 @@ class SmcController(RawSensorInput, Node):
         self._t_sample = time.monotonic()  # stale check counts from start
         self.stale = False
         self.cycles = 0
-        self._cmd = Float64()
         self._t_cmd = SerializedTemplate(Float64(data=SENTINELS[0]), SENTINELS[:1], stamped=False)
         self._js_names = None
         self._js_index = None
@@ -260,14 +260,14 @@ class SmcController(RawSensorInput, Node):
             return
         # kept sorted by stamp (samples come ahead of time, maybe out of order); a repeated stamp replaces
         sample = (t, float(d[0]), float(d[1]), float(d[2]), float(d[3]))
-        i = bisect.bisect_left(self._traj_t, t)
-        if i < len(self._traj_t) and self._traj_t[i] == t:
-            self._traj[i] = sample
+        tr = self._traj
+        i = bisect.bisect_left(tr, t, key=_stamp_of)
+        if i < len(tr) and tr[i][0] == t:
+            tr[i] = sample
         else:
-            self._traj_t.insert(i, t)
-            self._traj.insert(i, sample)
-            if len(self._traj_t) > TRAJECTORY_KEEP:
-                del self._traj_t[0], self._traj[0]
+            tr.insert(i, sample)
+            if len(tr) > TRAJECTORY_KEEP:
+                del tr[0]
 
     def _on_estimate(self, b) -> None:
         try:
@@ -342,8 +342,7 @@ class SmcController(RawSensorInput, Node):
             if not self.stale:
                 self.stale = True
                 self.get_logger().warning(f"sensor data stale ({age * 1e3:.1f} ms without a complete sample): valve 0 V")
-            self._cmd.data = 0.0
-            self.pub_cmd.publish(self._cmd)
+            self.pub_cmd.publish(self._t_cmd.pack(0.0))
             diag = [0.0] * N_DIAG
             diag[7] = 1.0
             diag[8] = self.setpoint if self.setpoint is not None else math.nan
@@ -358,9 +357,8 @@ class SmcController(RawSensorInput, Node):
         otherwise the held setpoint with derivatives 0. Choosing by stamp, not by arrival, keeps the
         lockstep graph independent of when the setpoint process's messages come in
         (``setpoint sine`` publishes them ``--lead`` ahead)."""
-        ts = self._traj_t
-        if ts:
-            tr = self._traj[max(0, bisect.bisect_right(ts, t) - 1)]
+        if self._traj:
+            tr = self._traj[max(0, bisect.bisect_right(self._traj, t, key=_stamp_of) - 1)]
             h = t - tr[0]
             if -self.traj_timeout <= h <= self.traj_timeout:
                 _, x, v, a, j = tr
