@@ -132,3 +132,20 @@ def test_bad_input_one_line_nothing_written(tmp_path, rec, capsys, case):
     lines = [l for l in err.splitlines() if "warning" not in l]
     assert len(lines) == 1 and lines[0].startswith("hydraulic-diagnose: error:"), err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["false-alarms", "--count", "0"], ["false-alarms", "--duration", "-1"]])
+def test_false_alarm_study_refuses_bad_input_in_one_line(capsys, argv):
+    from hydraulic_ros.cli.bench import main as bench_main
+    assert bench_main(argv) == 2
+    lines = [l for l in capsys.readouterr().err.strip().splitlines() if "warning" not in l]
+    assert len(lines) == 1 and lines[0].startswith("hydraulic-bench: error:"), lines
+
+
+def test_false_alarm_study_counts_verdicts_on_clean_recordings():
+    """Two clean generator recordings (model 0 and 5 % off), one worker: both ``none``, the rate 0."""
+    from hydraulic_ros.cli.bench_diagnose import run_false_alarm_study
+    res = run_false_alarm_study(count=2, first_seed=300, duration=8.0, workers=1, log=lambda m: None)
+    assert [c["verdict"] for c in res["cases"]] == ["none", "none"] and res["rate"] == 0.0, res["cases"]
+    assert [c["model_off"] for c in res["cases"]] == [0.0, 0.05]
+    assert res["max_candidate_gain"] < res["significant_gain"]

@@ -35,6 +35,11 @@ CASES = [
     ("position_dependent_friction", {"height": 0.8, "width": 0.012}, "position_m", None, "p", True),
     ("direction_dependent_friction", 1.3, "ratio", 1.3, "smc", False),
     ("valve_null_bias", -0.1, "bias", -0.1, "p", False),
+    # pump ripple: a line in the supplied chamber's pressure rate; the thesis' soft oil (beta 1.8 MPa)
+    # and 920 N s/m of viscous friction leave a ripple at f about A beta Cv |x_v| / (2 V sqrt(Ps - p)
+    # 2 pi f) of chamber pressure, so only low frequencies or large amplitudes show above 2 kPa of noise
+    ("supply_pressure_ripple", (6e4, 4.0), "amplitude", 6e4, "smc", True),
+    ("supply_pressure_ripple", (1.5e5, 12.0), "amplitude", 1.5e5, "smc", False),
 ]
 NULLS = [("smc", 0.0, True), ("p", 0.0, False), ("smc", 0.1, False), ("p", 0.1, True), ("smc", 0.05, False),
          ("p", 0.15, False)]
@@ -57,8 +62,11 @@ def _diagnose_case(args):
         value = dict(value, position=float(np.round(x0 - 0.005, 4)))
     rec = generate({effect: value} if effect else None, duration=DURATION, seed=seed, controller=controller,
                    params=model_off(P, off, seed) if off else None, hum=1000.0 if hum else 0.0)
-    rep, _ = diagnose(rec, P, log=lambda m: None)
+    rep, plot = diagnose(rec, P, log=lambda m: None)
     rep["_injected"] = value
+    if effect == "supply_pressure_ripple":  # the report's detection limit, at the injected frequency
+        from hydraulic_ros.diagnose.effects.supply_pressure_ripple import limit
+        rep["_limit_pa"] = limit(plot["dg"], (value[1],))["amplitude_pa"][f"{value[1]:g}"]
     return i, rep
 
 
@@ -78,7 +86,7 @@ def reports():
             os.environ["NUMBA_NUM_THREADS"] = old
 
 
-@pytest.mark.parametrize("i", range(len(CASES)), ids=[f"{c[0]}-{c[4]}" for c in CASES])
+@pytest.mark.parametrize("i", range(len(CASES)), ids=[f"{c[0]}-{c[4]}-{i}" for i, c in enumerate(CASES)])
 def test_concealed_effect_named_with_its_parameter(reports, i):
     effect, value, pname, true, _, _ = CASES[i]
     rep = reports[i]
@@ -95,6 +103,13 @@ def test_concealed_effect_named_with_its_parameter(reports, i):
         assert abs(got - 2 * true) <= 0.3 * 2 * true, (got, v["params"])
     else:
         assert abs(got - true) <= 0.3 * abs(true), (pname, got, true)
+    if effect == "supply_pressure_ripple":
+        assert abs(v["params"]["frequency"] - value[1]) <= 0.01 * value[1], v["params"]
+        # the report's detection limit predicts the held-out gain: SIGNIFICANT_GAIN (A / limit)^2
+        # (measured 244 vs 258 and 174 vs 162; a chi-square gain of ~200 scatters by ~2 sqrt(200) = 14 %)
+        from hydraulic_ros.diagnose.verdict import SIGNIFICANT_GAIN
+        predicted = SIGNIFICANT_GAIN * (value[0] / rep["_limit_pa"]) ** 2
+        assert abs(v["evidence"]["heldout_chi2_gain"] / predicted - 1.0) <= 0.25, (v["evidence"], predicted)
     if isinstance(value, tuple) and value[0] in ("p1", "p2"):
         assert v["params"]["channel"] == value[0]
     after = v["evidence"]["block_ratio_after"]

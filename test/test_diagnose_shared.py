@@ -18,6 +18,8 @@ import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 
+from pathlib import Path
+
 import pytest
 
 from shared_data import shared_recordings
@@ -25,6 +27,7 @@ from shared_data import shared_recordings
 from hydraulic_ros.model.parameters import load_parameters
 
 FOLDER = shared_recordings() / "independent"
+COPY = Path(__file__).resolve().parent / "data" / "shared_recordings" / "independent"  # the suite's copy
 CASES = sorted(p.name[:-len(".csv.gz")] for p in FOLDER.glob("*.csv.gz"))
 CLEAN = [c for c in CASES if json.loads((FOLDER / f"{c}.truth.json").read_text())["effect"] == "none"]
 
@@ -75,10 +78,35 @@ def test_case_list_is_the_shared_set():
 
 
 # Known miss, kept visible (strict: it fails the suite the day it passes, so the mark goes then):
-# c8's pump ripple leaves nothing above noise in any balance (best candidate gain 1; a ripple of
-# tens of kPa at tens of Hz moves a chamber by tens of Pa at 1 kHz with 2 kPa of noise); the
-# diagnosis says none where the truth asks for unexplained, the ripple, or an ambiguous verdict.
+# c8's pump ripple leaves nothing above noise in any balance (best candidate gain 1 of the 100 a
+# verdict needs); the diagnosis says none where the truth asks for unexplained, the ripple, or an
+# ambiguous verdict. Why no tool can do better on this recording:
+# test_c8_differs_from_its_clean_twin_by_the_sensor_noise_only below, and the report's
+# detection_limits (a ripple would need 79 kPa at 10 Hz, 395 kPa at 50 Hz to show).
 KNOWN_MISSES = {"c8_supply_ripple": "the ripple is below the noise in every balance: verdict none"}
+
+
+def test_c8_differs_from_its_clean_twin_by_the_sensor_noise_only():
+    """c8 (pump ripple) and a1 (clean, exact model) share the reference and the controller. In their
+    first 12 s (a hold, then three valve-saturated strokes: where a supply ripple acts most, flow
+    ~ sqrt(Ps - p)) every measured channel differs between them by what two independent draws of the
+    sensor noise give, sqrt(2) x (5 um (+ 0.67 um quantisation) on x_p, 2 kPa on p1 and p2; the hum
+    has the same phase in both), second by second within 10 %: the ripple left no trace a
+    recording of these sensors can hold. (Later, in the sine, breakaway instants drift apart by up
+    to 0.4 mm: stick-slip timing, which a diagnosis must not read as physics.)"""
+    import numpy as np
+
+    from hydraulic_ros.recording import read_recording
+    names = ("a1_clean_exact_model", "c8_supply_ripple")
+    folder = FOLDER if all((FOLDER / f"{n}.csv.gz").exists() for n in names) else COPY  # a set without the pair
+    a, c = (read_recording(str(folder / f"{n}.csv.gz")) for n in names)
+    assert np.array_equal(a.x_ref[:24000], c.x_ref[:24000])
+    expect = {"x_p": np.sqrt(2.0) * np.hypot(5e-6, 0.1524 / 2 ** 16 / np.sqrt(12)), "p1": np.sqrt(2.0) * 2e3,
+              "p2": np.sqrt(2.0) * 2e3}
+    for ch, level in expect.items():
+        d = (getattr(c, ch)[:12000] - getattr(a, ch)[:12000]).reshape(12, 1000)
+        rms = np.sqrt(np.mean(d ** 2, axis=1))
+        assert np.all(np.abs(rms / level - 1.0) <= 0.1), (ch, rms, level)
 
 
 @pytest.mark.parametrize("name", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[c]))

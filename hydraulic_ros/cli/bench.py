@@ -81,9 +81,10 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose"])
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms"])
+    ap.add_argument("--count", type=int, default=40, help="false-alarms: clean generator recordings (default 40)")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated)")
+    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
     ap.add_argument("--cpu-latency-us", type=int, default=0,
                     help="loop, lockstep: hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
                          "does; 0 = polling idle, the default); -1: no request")
@@ -108,6 +109,12 @@ def main_impl(argv=None) -> int:
         if args.cpu_latency_us < -1:
             raise CliError("--cpu-latency-us must be >= -1")
         res = run_lockstep_benchmark(sim_seconds=args.duration or 8.0, cpu_latency_us=args.cpu_latency_us)
+    elif args.what == "false-alarms":
+        from .bench_diagnose import run_false_alarm_study
+
+        if not 1 <= args.count <= 1000:
+            raise CliError(f"--count must be 1..1000 recordings, got {args.count}")
+        res = run_false_alarm_study(count=args.count, duration=args.duration or 20.0)
     else:
         from .bench_diagnose import run_diagnose_benchmark
 
@@ -121,7 +128,7 @@ def main_impl(argv=None) -> int:
 
 
 def main(argv=None) -> int:
-    return run_cli(main_impl, argv)
+    return run_cli(main_impl, argv, prog="hydraulic-bench")
 
 
 if __name__ == "__main__":

@@ -76,12 +76,13 @@ def show_warnings(prog: str) -> None:
     root.propagate = False
 
 
-def run_cli(func, argv=None) -> int:
+def run_cli(func, argv=None, prog: str | None = None) -> int:
     """Run ``func(argv)``: bad input (CliError, ParameterError, GainError, RecordingError) -> one line, exit 2;
-    a simulation that cannot meet its tolerance (IntegrationError) -> one line, exit 1."""
+    a simulation that cannot meet its tolerance (IntegrationError) -> one line, exit 1. ``prog``: the
+    command's name in those lines (default: the program's file name)."""
     from ..exceptions import GainError, IntegrationError, ParameterError, RecordingError
 
-    prog = sys.argv[0].rsplit("/", 1)[-1] if sys.argv and sys.argv[0] else "hydraulic"
+    prog = prog or (sys.argv[0].rsplit("/", 1)[-1] if sys.argv and sys.argv[0] else "hydraulic")
     show_warnings(prog)
     try:
         return int(func(argv) or 0)

@@ -190,7 +190,7 @@ def _close_the_loop(args) -> int:
 
 
 def main(argv=None) -> int:
-    return run_cli(main_impl, argv)
+    return run_cli(main_impl, argv, prog="hydraulic-demo")
 
 
 if __name__ == "__main__":

@@ -37,9 +37,17 @@ from ..model.parameters import (IDX_A0, IDX_A1F, IDX_AREA1, IDX_AREA2, IDX_G, ID
 from ..model.plant import (chamber_volumes, effective_bulk_modulus, friction_scale, leak_flow, valve_flows,
                            viscous_coefficient)
 
+VELOCITY_WINDOW = 31  # samples of the Savitzky-Golay velocity
+HOLD_WINDOW = 101  # samples of the slow velocity used for the speed while the piston (nearly) holds
+ACCEL_WINDOW = 61  # samples of the Savitzky-Golay acceleration
 BURST_ACCEL = 0.3  # m/s^2 (61-sample smoothed acceleration) that marks a stick-slip burst
 BURST_ACCEL_SHORT = 3.0  # m/s^2 (15-sample smoothed acceleration), catches the shortest bursts
-BURST_PAD = 40  # samples left out around a burst (the smoothing windows' reach)
+# samples left out around a burst: where the 61-sample acceleration crosses BURST_ACCEL the motion
+# may have begun up to half that window earlier (a weak burst's smoothed peak barely crosses), and
+# the 101-sample slow velocity reaches half its window further (measured on SMC recordings at the
+# thesis' eta 1e4, chattering in stick-slip: 40 samples left a post-burst force residual of -1 to
+# -8 N, block ratio 3.0 on a clean run; 50 left 2.3-2.6; this reach, 80, 1.35)
+BURST_PAD = (ACCEL_WINDOW - 1) // 2 + (HOLD_WINDOW - 1) // 2
 MIN_SEGMENT = 40  # samples: shorter stretches between bursts are left out
 END_MARGIN = 1e-3  # m: samples this close to an end stop are left out of the force balance
 
@@ -255,9 +263,6 @@ def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_
 
 # ----------------------------------------------------------------------------- kinematics
 
-VELOCITY_WINDOW = 31  # samples of the Savitzky-Golay velocity
-HOLD_WINDOW = 101  # samples of the slow velocity used for the speed while the piston (nearly) holds
-ACCEL_WINDOW = 61  # samples of the Savitzky-Golay acceleration
 SPEED_NOISE_FACTOR = 3.0  # |v| below this many velocity-noise stds: the piston (nearly) holds
 CREEP_SPEED = 2e-3  # m/s: below it the piston creeps in presliding (transients of (sigma1+alpha2)/sigma0 ~ 0.3 s)
 

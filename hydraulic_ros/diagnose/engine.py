@@ -135,6 +135,23 @@ class Diagnosis:
         gain, coef = self.linear_fit("force" if channel == "force" else "hydraulic", [targets])
         return gain, float(coef[0]) * targets[linear]
 
+    def ripple_sensitivity(self, span: str):
+        """(sample index of the span's hydraulic windows, {channel: k}) with ``k`` [1/s] the pressure
+        rate of each chamber per pascal of supply ripple on the recalibrated model: ``beta/V Cv |x_v|
+        / (2 sqrt(Ps - p))`` for the chamber the spool connects to supply, 0 for the other."""
+        m = self.model
+        params, _ = self.cal
+        idx = m._window_index(m.spans[span].windows)
+        x, xv = m.x_p[idx], m.x_v[idx]
+        ps = params["supply_pressure"]
+        v1 = params["dead_volume_1"] + params.area_1 * x
+        v2 = params["dead_volume_2"] + params.area_2 * (params["stroke"] - x)
+        k = {"p1": params["beta"] / v1 * params["Cv"] * np.maximum(xv, 0)
+             / (2 * np.sqrt(np.maximum(ps - m.p["p1"][idx], 1e4))),
+             "p2": -params["beta"] / v2 * params["Cv"] * np.minimum(xv, 0)
+             / (2 * np.sqrt(np.maximum(ps - m.p["p2"][idx], 1e4)))}
+        return idx, k
+
     def ripple_line(self, f_lo, f_hi, candidates: int = 40):
         """(frequency, phase, amplitude) of the strongest supply-ripple line in the fit span's baseline
         pressure residual: a matched filter against white pressure noise.
@@ -152,18 +169,8 @@ class Diagnosis:
         the residual instead turns the pressure noise blue and the search then picks a spurious
         line near the Nyquist frequency.)"""
         m = self.model
-        params, art = self.cal
-        sp = m.spans["fit"]
-        idx = m._window_index(sp.windows)
+        idx, k = self.ripple_sensitivity("fit")
         res = self._base_fit_res
-        x, xv = m.x_p[idx], m.x_v[idx]
-        ps = params["supply_pressure"]
-        v1 = params["dead_volume_1"] + params.area_1 * x
-        v2 = params["dead_volume_2"] + params.area_2 * (params["stroke"] - x)
-        k = {"p1": params["beta"] / v1 * params["Cv"] * np.maximum(xv, 0)
-             / (2 * np.sqrt(np.maximum(ps - m.p["p1"][idx], 1e4))),
-             "p2": -params["beta"] / v2 * params["Cv"] * np.minimum(xv, 0)
-             / (2 * np.sqrt(np.maximum(ps - m.p["p2"][idx], 1e4)))}
         dt = m.dt
         t = m.rec.t[idx]
         n = int(idx.max()) + 1
@@ -373,7 +380,10 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
         ", ".join(f"{c} {base['stats'][c]['block_ratio']:.2f}" for c in CHANNELS))
     # 2. candidates
     cands = []
+    limits = {}
     for eff in effects_pkg.load(effect_names):
+        if eff.limit is not None:
+            limits[eff.name] = eff.limit(dg)
         for var in eff.variants:
             r = dg.fit_candidate(eff, var)
             if r is None:
@@ -436,6 +446,7 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
         "forms_tried": [{"effect": c["effect"], "form": c["form"], "params": c["params"],
                          "heldout_chi2_gain": c["heldout_chi2_gain"]} for c in cands],
         "verdict": verdict,
+        "detection_limits": limits,
         "improved": {"fit": _nrmse(imp["res"], m, dg.cal[0]), "effect": verdict["effect"],
                      "heldout": {c: _public(imp["stats"][c]) for c in CHANNELS}},
         "parameters": written_parameters(dg, chosen),
@@ -453,24 +464,30 @@ def _fill(c, r, ho, base, m):
     c["ci95"] = {p.name: [float(a), float(b)] for p, (a, b) in r.ci95.items() if p.name in names}
     c["recalibrated"] = {p.name: float(v) for p, v in r.values.items() if p.name not in names}
     c["heldout_chi2_gain"] = float(base["chi2"] - ho["chi2"])
-    c["effect_size"] = _effect_size(ho, base, m)
+    c["effect_size"] = _effect_size(ho, base, m, periodic=c["_effect"].periodic)
     c["heldout"] = {ch: _public(ho["stats"][ch]) for ch in CHANNELS}
     c["fit"] = _nrmse(ho["res"], m, r.params)
     c["evaluations"] = r.nfev
     c["_ho"], c["_fit"] = ho, r
 
 
-def _effect_size(ho, base, m) -> float:
-    """How far a candidate's held-out prediction departs from the baseline's, in what the block
-    statistic resolves: the largest channel rms of the 50-sample block means of the residual
+def _effect_size(ho, base, m, periodic: bool = False) -> float:
+    """How far a candidate's held-out prediction departs from the baseline's, in what a 50-sample
+    (``BLOCK``) held-out test resolves: the largest channel rms of the block means of the residual
     difference over the channel's block noise (sigma / sqrt(50)). Below 1 an effect changes nothing
-    a held-out test could see, however significant its fit."""
+    a held-out test could see, however significant its fit.
+
+    ``periodic`` (a line, e.g. a pump ripple): block means average a line away (sinc(f BLOCK dt):
+    0.64 at 10 Hz, 0 at 20 Hz), so the line's own amplitude, sqrt(2) times the difference's rms per
+    sample, is compared with the same block noise: a line moves the prediction by its amplitude at
+    its crests, as a slow change moves it by its block mean."""
     from .fitting import BLOCK, _blocks
     out = 0.0
     for ch in CHANNELS:
-        d = _blocks(np.asarray(ho["res"][ch]) - np.asarray(base["res"][ch]), BLOCK)
+        d = np.asarray(ho["res"][ch]) - np.asarray(base["res"][ch])
+        d, crest = (d[np.isfinite(d)], np.sqrt(2.0)) if periodic else (_blocks(d, BLOCK), 1.0)
         if d.size:
-            out = max(out, float(np.sqrt(np.mean(d ** 2)) / (m.sigma[ch] / np.sqrt(BLOCK))))
+            out = max(out, float(crest * np.sqrt(np.mean(d ** 2)) / (m.sigma[ch] / np.sqrt(BLOCK))))
     return out
 
 

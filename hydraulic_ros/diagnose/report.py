@@ -83,6 +83,10 @@ def summary_text(rep: dict) -> str:
     for m in rep["mismatch"][:10]:
         lines.append(f"- {m['channel']}: {m['t_start']:.3g}-{m['t_end']:.3g} s ({m['regime']}), block ratio "
                      f"{m['excess_over_noise']:.3g}, share {m['share']:.0%}")
+    lims = rep.get("detection_limits") or {}
+    if lims:
+        lines += ["", "## What this recording cannot rule out", ""]
+        lines += [f"- {name}: {d['statement']}" for name, d in lims.items()]
     lines += ["", "## Candidates (best held-out gain first; every effect tried)", "",
               "| effect | parameters | held-out chi-square gain | block ratios after (x_v, p1, p2, force) | explains |",
               "|---|---|---|---|---|"]

@@ -182,7 +182,7 @@ def judge(dg, base, cands):
     st += ", and no catalogue effect removes it on held-out data"
     if closest is not None and closest["heldout_chi2_gain"] > 0:
         st += (f"; closest: {closest['effect']} ({_statement_params(closest)}, held-out gain "
-               f"{closest['heldout_chi2_gain']:.0f}, but it {closest['why_not'] or 'is not significant'})")
+               f"{closest['heldout_chi2_gain']:.0f}, but {closest['why_not'] or 'it is not significant'})")
     return {"effect": "unexplained", "params": {}, "statement": st, "where": where[:3],
             "closest": closest["effect"] if closest is not None else None}, None
 

@@ -33,7 +33,12 @@ class Effect:
     ``separating_test`` the experiment that tells it from its ``lookalikes``; ``guess`` (optional)
     ``guess(diagnosis, variant) -> [start values]`` for parameters a grid cannot seed (a frequency,
     a position along the stroke); ``fit_subsystems`` the balances the fit uses when not all of
-    ``subsystems`` carry clean evidence (the others are still evaluated on held-out data)."""
+    ``subsystems`` carry clean evidence (the others are still evaluated on held-out data);
+    ``periodic``: the effect changes the residuals by a line (a pump ripple) rather than by slow
+    structure, so its effect size is judged per sample (50-sample block means, the slow-structure
+    statistic, average a line at f away by sinc(f BLOCK dt): 0.64 at 10 Hz, 0 at 20 Hz); ``limit``
+    (optional) ``limit(diagnosis) -> dict``: the smallest size of the effect the recording could show
+    (reported under ``detection_limits``, so that a ``none`` says what it cannot rule out)."""
 
     name: str
     kind: str
@@ -45,6 +50,8 @@ class Effect:
     lookalikes: tuple = ()
     guess: Callable | None = None
     fit_subsystems: tuple = ()  # balances the parameters are fitted on (default: all in ``subsystems``)
+    periodic: bool = False  # a line in the residuals, not slow structure (effect size per sample)
+    limit: Callable | None = None  # limit(diagnosis) -> dict: the smallest effect the recording could show
 
     @property
     def main(self) -> str:
