@@ -31,6 +31,7 @@ from .fitting import (BLOCK, CalibrationProjection, Param, apply_values, channel
 from .model import CHANNELS, WINDOW, BalanceModel
 from .residuals import classify_regime
 from .sensors import SensorArtefacts
+from .supply import analyse_supply, supply_verdict
 from .verdict import judge
 
 MIN_DURATION = 4.0  # s
@@ -418,6 +419,18 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
     say("diagnose: structure with the calibration re-fitted on the validation span, baseline: " +
         ", ".join(f"{ch} {base['structure'][ch]['block_ratio']:.2f}" for ch in CHANNELS))
     verdict, chosen = judge(dg, base, cands)
+    # 5. a recorded supply pressure tests the supply effects directly (diagnose/supply.py)
+    hum_f = next((h["frequency_hz"] for h in hum.values()), None)
+    supply = analyse_supply(rec, dg.cal[0], m.n_fit, hum_f)
+    if supply is not None:
+        named = supply["named"]
+        say("diagnose: recorded p_s: level {:.4g} Pa (nominal {:.4g}), ".format(supply["level"]["fitted"],
+                                                                            supply["level"]["nominal"])
+            + "; ".join(f"{c['effect']} held-out gain {c['heldout_chi2_gain']:.0f}" for c in supply["candidates"]))
+        if named and verdict["effect"] in ("none", "unexplained", "ambiguous", named["effect"]):
+            verdict, chosen = supply_verdict(supply), None
+        elif named:  # two effects at once: the balances' verdict stands, the measured one is said
+            verdict["statement"] += "; also measured on the recorded p_s: " + supply_verdict(supply)["statement"]
     best_per_effect = {}
     for c in sorted(cands, key=lambda c: -c["heldout_chi2_gain"]):
         best_per_effect.setdefault(c["effect"], c)
@@ -447,9 +460,10 @@ def diagnose(rec, params, effect_names=None, fit_fraction=0.6, log=None):
                          "heldout_chi2_gain": c["heldout_chi2_gain"]} for c in cands],
         "verdict": verdict,
         "detection_limits": limits,
+        "supply": supply,
         "improved": {"fit": _nrmse(imp["res"], m, dg.cal[0]), "effect": verdict["effect"],
                      "heldout": {c: _public(imp["stats"][c]) for c in CHANNELS}},
-        "parameters": written_parameters(dg, chosen),
+        "parameters": written_parameters(dg, chosen, supply),
         "wall_s": time.perf_counter() - t0,
     }
     plot = {"dg": dg, "base": base, "improved": imp}
@@ -495,11 +509,13 @@ def _public(st: dict) -> dict:
     return {k: v for k, v in st.items() if k in ("rms_over_noise", "block_ratio", "xcorr_u", "n", "chi2")}
 
 
-def written_parameters(dg, chosen) -> dict:
+def written_parameters(dg, chosen, supply=None) -> dict:
     """The parameter set the diagnosis ends with, as PlantParameters names: the recalibrated model,
     with a named effect the model fitted with it (its extension parameters and the calibration
     re-fitted beside it); sensor artefacts (pressure offset/gain, position lag, mains hum) by name.
-    An ambiguous or unexplained verdict writes the recalibration only."""
+    An ambiguous or unexplained verdict writes the recalibration only. A supply effect measured on a
+    recorded ``p_s`` (``supply["named"]``, when it is the verdict: ``chosen`` None) adds its
+    parameters (``supply_droop``; ``supply_ripple_amplitude``, ``_frequency``, ``_phase``)."""
     params, art = (chosen["_fit"].params, chosen["_fit"].art) if chosen else dg.cal
     out = {"plant": params.to_dict(), "sensor": art.to_parameters(), "effect_parameters": [],
            "recalibrated_with_effect": {}}
@@ -508,6 +524,12 @@ def written_parameters(dg, chosen) -> dict:
         out["effect_parameters"] = sorted({t.partition(":")[2] for t in targets if t.startswith("plant:")}
                                           | ({"mass"} if "payload" in targets else set()))
         out["recalibrated_with_effect"] = {k: v for k, v in chosen["recalibrated"].items()}
+    named = (supply or {}).get("named")
+    if chosen is None and named:
+        plant = ({"supply_droop": named["params"]["supply_droop"]} if named["effect"] == "supply_pressure_drop" else
+                 {f"supply_ripple_{k}": named["params"][k] for k in ("amplitude", "frequency", "phase")})
+        out["plant"].update(plant)
+        out["effect_parameters"] = sorted(plant)
     for c, h in dg.model.hum.items():
         out["sensor"][f"mains_hum_{c}_amplitude"] = float(h["amplitude_pa"])
         out["sensor"][f"mains_hum_{c}_frequency"] = float(h["frequency_hz"])

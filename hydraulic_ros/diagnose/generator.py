@@ -127,15 +127,32 @@ def _continued(plant, t0: float):
     return plant.replace(**changes) if changes else plant
 
 
+def true_supply_pressure(plant, t, x_v, p1, p2) -> np.ndarray:
+    """The plant's supply pressure at the valve per sample [Pa]: ``Ps + ripple(t)`` less ``droop`` times
+    the flow drawn (:func:`..model.plant.valve_flows`, the same formula sample by sample)."""
+    from ..model.plant import effective_opening, orifice_root, supply_pressure
+    P = plant.to_array()
+    out = np.empty(t.size)
+    for k in range(t.size):
+        ps0 = supply_pressure(t[k], P)
+        xe, _ = effective_opening(x_v[k] - plant["valve_null_bias"], plant["deadband_width"])
+        p = p1[k] if xe >= 0.0 else p2[k]
+        out[k] = ps0 - plant["supply_droop"] * plant["Cv"] * abs(xe) * orifice_root(ps0 - p, plant["dP0"])
+    return out
+
+
 def generate(effects: dict | None = None, duration: float = 20.0, seed: int = 0, params=None,
              controller: str = "smc", model_params=None, chain: SensorChain | None = None,
-             fit_fraction: float = 0.6, n_sub: int = 4, hum: float = 0.0) -> Recording:
+             fit_fraction: float = 0.6, n_sub: int = 4, hum: float = 0.0,
+             supply_sensor: bool = False) -> Recording:
     """Seeded closed-loop recording of ``params`` (default: the project's) with ``effects``
     ({name: main parameter}; forms: ``internal_leakage`` ("turbulent", c), ``sensor_lag`` (tau, 2),
     ``position_dependent_friction`` {"height", "position", "width"}, ``load_spring`` (k, x0),
     ``supply_pressure_ripple`` (amplitude, frequency), pressure sensors (channel, value),
     ``payload_mass`` kg added). ``controller`` "smc" or "p" (thesis proportional gain);
-    ``model_params`` is the controller's model (default the base parameters)."""
+    ``model_params`` is the controller's model (default the base parameters); ``supply_sensor``:
+    also record ``p_s`` (the supply pressure at the valve, through the pressure sensors' noise, hum
+    and ADC)."""
     from ..control.proportional import ProportionalGains
     from ..control.references import Sine, Step
     from ..control.sliding_mode import SlidingModeGains
@@ -173,6 +190,11 @@ def generate(effects: dict | None = None, duration: float = 20.0, seed: int = 0,
     x_ref = np.concatenate([r["x_ref"] for r in logs])
     rec = Recording(t=np.arange(n) * SAMPLE, u=meas["u"], x_v=meas["x_v"], x_p=meas["x_p"], p1=meas["p1"],
                     p2=meas["p2"], x_ref=x_ref, source=f"generator seed={seed} {controller} {effects or 'clean'}")
+    if supply_sensor:
+        t = np.arange(n) * SAMPLE
+        ps = true_supply_pressure(plant, t, true["x_v"], true["p1"], true["p2"])
+        hum_ps = chain.hum_amplitude * np.sin(2 * np.pi * chain.hum_frequency * t + rng.uniform(0, 2 * np.pi))
+        rec.p_s = _quantise(ps + hum_ps + rng.normal(0, chain.noise_p, n), 0.0, 2e6, chain.bits)
     rec.truth = true  # true states (x_v, x_p, v_p, p1, p2, z) and the true plant, for tests
     rec.true_plant = plant
     return rec

@@ -83,6 +83,15 @@ def summary_text(rep: dict) -> str:
     for m in rep["mismatch"][:10]:
         lines.append(f"- {m['channel']}: {m['t_start']:.3g}-{m['t_end']:.3g} s ({m['regime']}), block ratio "
                      f"{m['excess_over_noise']:.3g}, share {m['share']:.0%}")
+    sup = rep.get("supply")
+    if sup:
+        lines += ["", "## Recorded supply pressure p_s (the direct test of the supply effects)", "",
+                  f"Level {sup['level']['fitted']:.6g} Pa (model {sup['level']['nominal']:.6g} Pa), noise "
+                  f"{sup['noise_pa']:.3g} Pa, held-out block ratio {sup['baseline_block_ratio']:.3g}.", ""]
+        for c in sup["candidates"]:
+            ps = ", ".join(f"{k} = {_fmt(x)}" for k, x in c["params"].items())
+            lines.append(f"- {c['effect']}: {ps}; held-out gain {c['heldout_chi2_gain']:.0f}: "
+                         + ("explains p_s" if c["explains"] else c["why_not"]))
     lims = rep.get("detection_limits") or {}
     if lims:
         lines += ["", "## What this recording cannot rule out", ""]
