@@ -40,6 +40,11 @@ class CliError(HydraulicRosError):
     """Bad command-line input: printed as one line, exit code 2."""
 
 
+class GraphError(HydraulicRosError, RuntimeError):
+    """The node graph a command drives failed (a node died or stalled, a setpoint or a sample did not
+    arrive, a node refused a request): printed as one line, exit code 1."""
+
+
 class IntegrationError(HydraulicRosError, RuntimeError):
     """The simulator could not meet its error test even at its smallest substep and with its
     fallback methods. ``t`` is the simulated time [s] of the failing step, ``state`` the last

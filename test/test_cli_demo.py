@@ -60,3 +60,17 @@ def test_demo_json_and_plots(tmp_path, capsys):
         assert r["meets"] == (r["why"] == "")
         if not r["meets"]:
             assert r["why"].split(":")[0] in ("unreachable", "energy-releasing friction", "controller limitation")
+
+
+def test_a_failed_graph_is_one_line_and_exit_1(capsys):
+    """A node graph that fails under a command (GraphError: a node died, a setpoint never arrived)
+    ends the command with one error line naming it, exit code 1, no traceback."""
+    from hydraulic_ros.cli.common import run_cli
+    from hydraulic_ros.exceptions import GraphError
+
+    def fails(argv):
+        raise GraphError("setpoint sine published nothing in two tries of 60 s")
+
+    assert run_cli(fails, [], prog="hydraulic-demo") == 1
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "warning" not in ln]
+    assert err == ["hydraulic-demo: error: setpoint sine published nothing in two tries of 60 s"], err

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..exceptions import GraphError
 from .graph_demo import SINE, STEP, LockstepGraph, sine_metrics, sine_reference, step_metrics
 
 START = 0.05  # m, the thesis step's start
@@ -51,6 +52,7 @@ SINE_OFFSET = TARGET - SINE["amplitude"] * math.sin(SINE["phase"])  # the sine s
 STEP_DURATION = 4.0  # s
 SINE_DURATION = 12.0  # s
 RETURN_DURATION = 1.5  # s at the start position between runs (the 15.5 mm move back settles in ~1 s)
+SINE_START_TIMEOUT = 60.0  # s for the setpoint sine process to start, match (its --wait: 15 s, twice) and publish
 IDENTIFICATION_ETA = 1000.0  # m/s^3
 MAX_SPEED = 1.0  # simulated s per wall s: a free-running lockstep graph outruns the Python recorder on a busy
 # machine (measured: 202 diagnostics lost in a row with two graphs on 2 cores; 999 of p1 under pytest-xdist at 1.5)
@@ -161,11 +163,19 @@ def _run_references(g: LockstepGraph, t0: float) -> tuple[float, float]:
     g.hold(TARGET)
     g.run_to(t0 + STEP_DURATION)
     n0 = len(g.setpoints_seen)  # (the held setpoints are in: a later one is the sine's)
-    sine = g.setpoint(["sine", "--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
-                       repr(SINE["phase"]), "--offset", repr(SINE_OFFSET), "--duration", repr(SINE_DURATION), "--rate",
-                       "1000"], sim_time=True, wait=False)
-    if not g.spin_until(lambda: len(g.setpoints_seen) > n0 and g.trajectory_samples > 0, 30.0):
-        raise RuntimeError("setpoint sine published nothing: " + sine.output()[-300:])
+    args = ["sine", "--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
+            repr(SINE["phase"]), "--offset", repr(SINE_OFFSET), "--duration", repr(SINE_DURATION), "--rate", "1000"]
+    for attempt in (1, 2):
+        sine = g.setpoint(args, sim_time=True, wait=False)
+        if g.spin_until(lambda: len(g.setpoints_seen) > n0 and g.trajectory_samples > 0, SINE_START_TIMEOUT):
+            break
+        sine.stop()  # (measured: 3 of 12 cycles on a machine at load 4.6 heard nothing within 30 s)
+        print(f"[close-the-loop] setpoint sine: nothing reached the controller within {SINE_START_TIMEOUT:g} s "
+              + ("(busy machine?); starting it again" if attempt == 1 else ""), file=sys.stderr)
+    else:
+        out = sine.output().strip().splitlines()
+        raise GraphError(f"setpoint sine published nothing in two tries of {SINE_START_TIMEOUT:g} s"
+                       + (f": {out[-1]}" if out else " (it printed nothing; logs in the --out folder)"))
     g.spin_for(0.2)
     t_end = t0 + STEP_DURATION + SINE_DURATION
     g.run_to(t_end)
@@ -253,14 +263,14 @@ def run_close_the_loop(effect: str, out_dir: str | None = None, *, sigma1: float
         log(f"[close-the-loop] identification run (eta {identification_eta:g}), recorded over DDS")
         ok, why = g.set_param(CONTROLLER, "eta", float(identification_eta))
         if not ok:
-            raise RuntimeError(f"smc_controller refused eta {identification_eta:g}: {why}")
+            raise GraphError(f"smc_controller refused eta {identification_eta:g}: {why}")
         i0, i1 = _run_references(g, t)
         rec = g.recording(i0, i1, source=f"lockstep graph, {effect} hidden")
         rec_path = os.path.join(out_dir, "identification_run.csv")
         write_recording_csv(rec, rec_path)
         ok, why = g.set_param(CONTROLLER, "eta", float(gains_eta))
         if not ok:
-            raise RuntimeError(f"smc_controller refused eta {gains_eta:g}: {why}")
+            raise GraphError(f"smc_controller refused eta {gains_eta:g}: {why}")
         t = _return_to_start(g, i1)
         log("[close-the-loop] hydraulic-diagnose --write-params (the graph waits)")
         verdict, written = _diagnose(rec_path, model_file, out_dir, plots)
@@ -304,7 +314,7 @@ def _diagnose(rec_path: str, model_file: str, out_dir: str, plots: bool) -> tupl
     args = [rec_path, "--params", model_file, "--out", os.path.join(out_dir, "diagnosis"), "--write-params", written]
     code = diagnose_main(args + ([] if plots else ["--no-plots"]))
     if code != 0:
-        raise RuntimeError(f"hydraulic-diagnose exited {code} on {rec_path}")
+        raise GraphError(f"hydraulic-diagnose exited {code} on {rec_path}")
     with open(os.path.join(out_dir, "diagnosis", "report.json"), encoding="utf-8") as fh:
         return json.load(fh)["verdict"], written
 

@@ -78,9 +78,10 @@ def show_warnings(prog: str) -> None:
 
 def run_cli(func, argv=None, prog: str | None = None) -> int:
     """Run ``func(argv)``: bad input (CliError, ParameterError, GainError, RecordingError) -> one line, exit 2;
-    a simulation that cannot meet its tolerance (IntegrationError) -> one line, exit 1. ``prog``: the
+    a simulation that cannot meet its tolerance (IntegrationError) or a node graph that failed
+    (GraphError) -> one line, exit 1. ``prog``: the
     command's name in those lines (default: the program's file name)."""
-    from ..exceptions import GainError, IntegrationError, ParameterError, RecordingError
+    from ..exceptions import GainError, GraphError, IntegrationError, ParameterError, RecordingError
 
     prog = prog or (sys.argv[0].rsplit("/", 1)[-1] if sys.argv and sys.argv[0] else "hydraulic")
     show_warnings(prog)
@@ -89,7 +90,7 @@ def run_cli(func, argv=None, prog: str | None = None) -> int:
     except (CliError, ParameterError, GainError, RecordingError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    except IntegrationError as exc:  # the run could not be computed to its tolerance: no result
+    except (IntegrationError, GraphError) as exc:  # the run could not be computed / the graph failed: no result
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

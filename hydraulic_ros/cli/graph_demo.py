@@ -43,6 +43,7 @@ import time
 
 import numpy as np
 
+from ..exceptions import GraphError
 from ..nodes.cdr import parse_float64_multiarray_raw, parse_joint_state_raw, parse_pressure_raw
 from ..topics import label_stamp
 from .common import OneLineParser
@@ -238,7 +239,7 @@ class LockstepGraph:
                                  and self._pub_setpoint.get_subscription_count() >= 2
                                  and n.count_publishers(topics.FRICTION_ESTIMATE) >= with_estimator, timeout)
             if not ok:
-                raise RuntimeError("graph did not come up: " + self._died())
+                raise GraphError("graph did not come up: " + self._died())
             self.spin_for(0.5)  # let the nodes see each other too
         except BaseException:
             self.close()
@@ -301,7 +302,7 @@ class LockstepGraph:
     def run_to(self, t_end: float, dt: float = 1e-3) -> None:
         ok, reason = self.set_param("plant_sim", "run_until", float(t_end))
         if not ok:
-            raise RuntimeError(f"plant_sim refused run_until: {reason}")
+            raise GraphError(f"plant_sim refused run_until: {reason}")
         last = (int(round(t_end / dt)) - 1) * dt
         wall = max(self.timeout, 10.0 * t_end)
         t0 = time.monotonic()
@@ -310,7 +311,7 @@ class LockstepGraph:
         # their way (a reliable repair comes late) get a moment to arrive
         done = lambda: self.last_key is not None and self.last_key >= _key(last)  # noqa: E731
         if not self.spin_until(lambda: done() or self.clock >= t_end - 0.5 * dt, wall):
-            raise RuntimeError(f"lockstep run stalled at t = {self.clock:g} s: " + self._died())
+            raise GraphError(f"lockstep run stalled at t = {self.clock:g} s: " + self._died())
         if not done():
             self.spin_until(done, 30.0)  # a recorder behind the graph catches up from the writers' history
         self.running_wall_s += time.monotonic() - t0
@@ -324,7 +325,7 @@ class LockstepGraph:
         n0 = len(self.setpoints_seen)
         self._pub_setpoint.publish(Float64(data=float(x)))
         if not self.spin_until(lambda: len(self.setpoints_seen) > n0, timeout):
-            raise RuntimeError(f"setpoint {x:g} m was not heard on the topic within {timeout:g} s")
+            raise GraphError(f"setpoint {x:g} m was not heard on the topic within {timeout:g} s")
         self.spin_for(0.1)  # the controller's subscription (reliable) has it too
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
@@ -336,7 +337,7 @@ class LockstepGraph:
             while p.proc.poll() is None and time.monotonic() < end:
                 self.ex.spin_once(timeout_sec=0.01)
             if p.proc.returncode != 0:
-                raise RuntimeError(f"setpoint {' '.join(args)} failed: {p.output().strip().splitlines()[-1:]}")
+                raise GraphError(f"setpoint {' '.join(args)} failed: {p.output().strip().splitlines()[-1:]}")
         return p
 
     def series(self, dt: float = 1e-3):
@@ -379,12 +380,12 @@ class LockstepGraph:
         for c, a in cols.items():
             bad = np.isnan(a)
             if bad.all():
-                raise RuntimeError(f"recorder got no {c} samples in {t_from:g}..{t_to:g} s")
+                raise GraphError(f"recorder got no {c} samples in {t_from:g}..{t_to:g} s")
             if bad.any():
                 edges = np.flatnonzero(np.diff(np.concatenate(([0], bad.astype(np.int8), [0]))))
                 run = int(np.max(edges[1::2] - edges[::2]))  # longest run of lost samples
                 if run > 10:
-                    raise RuntimeError(f"recorder lost {run} {c} samples in a row in {t_from:g}..{t_to:g} s")
+                    raise GraphError(f"recorder lost {run} {c} samples in a row in {t_from:g}..{t_to:g} s")
                 a[bad] = np.interp(t[bad], t[~bad], a[~bad])
                 lost = max(lost, int(bad.sum()))
         rec = Recording(t=t - t_from, source=source, **cols)
@@ -450,7 +451,7 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
                            "--rate", "1000"], sim_time=True, wait=False)
         n0 = len(g.setpoints_seen)
         if not g.spin_until(lambda: len(g.setpoints_seen) > n0, 30.0):
-            raise RuntimeError("setpoint sine published nothing: " + sine.output()[-300:])
+            raise GraphError("setpoint sine published nothing: " + sine.output()[-300:])
         g.spin_for(0.3)
         g.run_to(step_duration + sine_duration)
         t, x, sp, u = g.series()

@@ -164,6 +164,8 @@ class SupplyTest:
             why = f"its {main} is not distinguishable from 0 (95 % {lo:.3g} .. {hi:.3g})"
         elif st["block_ratio"] > EXPLAINED_RATIO:
             why = f"leaves structure in p_s (block ratio {st['block_ratio']:.2f})"
+        elif effect == "supply_pressure_drop" and params[main] < 0.0:
+            why = "p_s rises with the flow drawn: not a supply drop"
         elif too_large:
             why = f"its amplitude {params[main]:.3g} Pa is beyond a pump ripple's (> {A_MAX:g} Pa)"
         return {"effect": effect, "params": params, "ci95": ci, "heldout_chi2_gain": gain,
