@@ -6,13 +6,15 @@ thesis' proportional controller), behind a model whose beta, Cv, alpha0, alpha2 
 method at 0.25 ms (the diagnosis' hydraulic replay is a midpoint rule at 1 ms, its force balance an
 equation error). Clean recordings of the same kind must give ``none``.
 
-All diagnoses run once in a module fixture, two processes at a time.
+All diagnoses run once in a module fixture, two processes at a time (one under pytest-xdist:
+``workers.pool_size``).
 """
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 
 import pytest
+from workers import pool_size
 
 DURATION = 20.0
 # (effect, injected value, reported main parameter, true value of it, controller, hum)
@@ -82,7 +84,7 @@ def reports():
     old = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = "1"  # two single-threaded workers on two cores, no oversubscription
     try:
-        with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
             return {index[j]: rep for j, rep in pool.map(_diagnose_case, jobs)}
     finally:
         if old is None:

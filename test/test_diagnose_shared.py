@@ -11,18 +11,19 @@ reported width of it, or 5 mm, whichever is more (the contract: "report where"; 
 wide). The recordings are iterated as found (the team holds more cases like them).
 
 All diagnoses run once, in a module fixture: the CLI's entry point (``cli.diagnose.main`` with the
-arguments a user types) in two worker processes, one numba thread each.
+arguments a user types) in two worker processes (one under pytest-xdist: ``workers.pool_size``), one
+numba thread each.
 """
 import json
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
-
 from pathlib import Path
 
 import pytest
 
 from shared_data import shared_recordings
+from workers import pool_size
 
 from hydraulic_ros.model.parameters import load_parameters
 
@@ -53,7 +54,7 @@ def reports(tmp_path_factory):
     old = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = "1"  # two single-threaded workers on two cores
     try:
-        with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
             runs = list(pool.map(_run, [(n, out) for n in CASES]))
     finally:
         if old is None:

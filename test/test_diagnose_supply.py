@@ -10,6 +10,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 
 import pytest
+from workers import pool_size
 
 DURATION = 12.0
 CASES = {"clean": (None, "smc", 41), "ripple": ({"supply_pressure_ripple": (5e4, 37.0)}, "p", 42),
@@ -49,7 +50,7 @@ def reports(tmp_path_factory):
     old = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = "1"
     try:
-        with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
             return {n: (r, y) for n, r, y in pool.map(_case, [(n, folder) for n in CASES])}
     finally:
         if old is None:
