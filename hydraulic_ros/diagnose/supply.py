@@ -52,7 +52,6 @@ class SupplyTest:
         self.t = np.asarray(rec.t, float)
         self.y = np.asarray(rec.p_s, float)
         self.n_fit = int(n_fit)
-        self.params = params
         self.q = _flow_drawn(params, np.asarray(rec.x_v, float), np.asarray(rec.p1, float),
                              np.asarray(rec.p2, float))
         self.sigma = max(white_noise_std(self.y), 1e-9)
@@ -86,7 +85,7 @@ class SupplyTest:
         w = 2.0 * np.pi * f
         return [np.sin(w * t), np.cos(w * t)]
 
-    def _gain_on_fit(self, extra):
+    def _fit_span_lsq(self, extra):
         s = self.fit
         X = np.stack(self._base_columns(s) + extra, axis=1)
         coef, r = _lsq(X, self.y[s])
@@ -102,14 +101,14 @@ class SupplyTest:
         return r0, r1
 
     def baseline(self) -> dict:
-        coef, r = self._gain_on_fit([])
+        coef, r = self._fit_span_lsq([])
         _, rv = self._heldout(np.zeros(self.y[self.val].size))
         st = channel_statistics(rv, self.sigma)
         return {"level_pa": float(coef[0]), "fit_rms_pa": float(np.sqrt(np.mean(r ** 2))),
                 "heldout_block_ratio": st["block_ratio"]}
 
     def droop(self) -> dict:
-        coef, r = self._gain_on_fit([self.q[self.fit]])
+        coef, r = self._fit_span_lsq([self.q[self.fit]])
         c = float(coef[-1])
         X = np.stack(self._base_columns(self.fit) + [self.q[self.fit]], axis=1)
         cov = np.linalg.pinv(X.T @ X) * float(np.mean(r ** 2))
@@ -119,7 +118,7 @@ class SupplyTest:
                             r0, r1)
 
     def ripple(self) -> dict:
-        _, r = self._gain_on_fit([])
+        _, r = self._fit_span_lsq([])
         n = r.size
         nfft = 4 * n
         spec = np.abs(np.fft.rfft(r, nfft)) ** 2
@@ -136,12 +135,12 @@ class SupplyTest:
         df = f[1] - f[0]
 
         def cost(fr):
-            return float(np.sum(self._gain_on_fit(self._line(tf, fr))[1] ** 2))
+            return float(np.sum(self._fit_span_lsq(self._line(tf, fr))[1] ** 2))
 
         best = min((minimize_scalar(cost, bounds=(f[p] - 2 * df, f[p] + 2 * df), method="bounded",
                                     options={"xatol": 1e-4}) for p in peaks), key=lambda o: o.fun)
         fr = float(best.x)
-        coef, _ = self._gain_on_fit(self._line(tf, fr))
+        coef, _ = self._fit_span_lsq(self._line(tf, fr))
         a, b = float(coef[-2]), float(coef[-1])
         amp, phase = float(np.hypot(a, b)), float(np.arctan2(b, a))  # a sin + b cos = amp sin(w t + phase)
         se = self.sigma * np.sqrt(2.0 / tf.size)  # amplitude standard error of a line in white noise
