@@ -9,12 +9,11 @@ equation error). Clean recordings of the same kind must give ``none``.
 All diagnoses run once in a module fixture, two processes at a time (one under pytest-xdist:
 ``workers.pool_size``).
 """
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 from workers import pool_size
+
+from hydraulic_ros.cli.processes import single_threaded_pool
 
 DURATION = 20.0
 # (effect, injected value, reported main parameter, true value of it, controller, hum)
@@ -81,16 +80,8 @@ def reports():
     jobs = [(JOB_OF.get(i, i), e, v, c, 0.1, h) for i, (e, v, _, _, c, h) in enumerate(CASES)]
     jobs += [(100 + i, None, None, c, off, h) for i, (c, off, h) in enumerate(NULLS)]
     index = {JOB_OF.get(i, i): i for i in range(len(CASES))} | {100 + i: 100 + i for i in range(len(NULLS))}
-    old = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"  # two single-threaded workers on two cores, no oversubscription
-    try:
-        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
-            return {index[j]: rep for j, rep in pool.map(_diagnose_case, jobs)}
-    finally:
-        if old is None:
-            os.environ.pop("NUMBA_NUM_THREADS")
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = old
+    with single_threaded_pool(pool_size()) as pool:  # one numba thread per worker
+        return {index[j]: rep for j, rep in pool.map(_diagnose_case, jobs)}
 
 
 @pytest.mark.parametrize("i", range(len(CASES)), ids=[f"{c[0]}-{c[4]}-{i}" for i, c in enumerate(CASES)])

@@ -15,9 +15,6 @@ arguments a user types) in two worker processes (one under pytest-xdist: ``worke
 numba thread each.
 """
 import json
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -25,6 +22,7 @@ import pytest
 from shared_data import shared_recordings
 from workers import pool_size
 
+from hydraulic_ros.cli.processes import single_threaded_pool
 from hydraulic_ros.model.parameters import load_parameters
 
 FOLDER = shared_recordings() / "independent"
@@ -51,16 +49,8 @@ def _run(args):
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory):
     out = tmp_path_factory.mktemp("shared")
-    old = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"  # two single-threaded workers on two cores
-    try:
-        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
-            runs = list(pool.map(_run, [(n, out) for n in CASES]))
-    finally:
-        if old is None:
-            os.environ.pop("NUMBA_NUM_THREADS")
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = old
+    with single_threaded_pool(pool_size()) as pool:  # one numba thread per worker
+        runs = list(pool.map(_run, [(n, out) for n in CASES]))
     failed = [(n, code, err.strip().splitlines()[-3:]) for n, code, err in runs if code != 0]
     assert not failed, failed
     return {n: (json.loads((out / n / "report.json").read_text()), out / f"{n}.yaml", err) for n, _, err in runs}

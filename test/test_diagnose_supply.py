@@ -5,12 +5,12 @@ through the CLI, a droop is measured, and a clean recording with p_s stays ``non
 recordings, model 10 % off, the diagnosis told the project's defaults; p_s through the pressure
 sensors' noise (2 kPa), 60 Hz hum and 16-bit ADC."""
 import json
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 from workers import pool_size
+
+from hydraulic_ros.cli.processes import single_threaded_pool
 
 DURATION = 12.0
 CASES = {"clean": (None, "smc", 41), "ripple": ({"supply_pressure_ripple": (5e4, 37.0)}, "p", 42),
@@ -47,16 +47,8 @@ def _case(args):
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory):
     folder = str(tmp_path_factory.mktemp("supply"))
-    old = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    try:
-        with ProcessPoolExecutor(max_workers=pool_size(), mp_context=multiprocessing.get_context("spawn")) as pool:
-            return {n: (r, y) for n, r, y in pool.map(_case, [(n, folder) for n in CASES])}
-    finally:
-        if old is None:
-            os.environ.pop("NUMBA_NUM_THREADS")
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = old
+    with single_threaded_pool(pool_size()) as pool:  # one numba thread per worker
+        return {n: (r, y) for n, r, y in pool.map(_case, [(n, folder) for n in CASES])}
 
 
 def test_ripple_the_chambers_hide_is_named_from_p_s_and_written(reports):

@@ -58,27 +58,19 @@ def run_false_alarm_study(count: int = 40, first_seed: int = 100, duration: floa
     sliding-mode and proportional loops alternating in fours, 60 Hz hum on every third. A false alarm
     is any verdict but ``none``. Returns the rate, the largest held-out gain of any candidate (against
     the verdict's significance of 100) and every case."""
-    import multiprocessing
     import sys
-    from concurrent.futures import ProcessPoolExecutor
+
+    from .processes import single_threaded_pool
     log = log or (lambda m: print(m, file=sys.stderr))
     jobs = [(first_seed + i, ("smc", "p")[(i // 4) % 2], OFF[i % 4], i % 3 == 0, duration) for i in range(count)]
     t0 = time.perf_counter()
     cases = []
-    old = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            for (seed, verdict, gain, effect), job in zip(pool.map(_clean_case, jobs), jobs):
-                cases.append({"seed": seed, "controller": job[1], "model_off": job[2], "hum": job[3],
-                              "verdict": verdict, "best_gain": gain, "best_effect": effect})
-                log(f"false-alarm study: {len(cases)}/{count} seed {seed} {job[1]} off {job[2]:.0%}: {verdict} "
-                    f"(best candidate {effect}, gain {gain:.0f})")
-    finally:
-        if old is None:
-            os.environ.pop("NUMBA_NUM_THREADS", None)
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = old
+    with single_threaded_pool(workers) as pool:
+        for (seed, verdict, gain, effect), job in zip(pool.map(_clean_case, jobs), jobs):
+            cases.append({"seed": seed, "controller": job[1], "model_off": job[2], "hum": job[3],
+                          "verdict": verdict, "best_gain": gain, "best_effect": effect})
+            log(f"false-alarm study: {len(cases)}/{count} seed {seed} {job[1]} off {job[2]:.0%}: {verdict} "
+                f"(best candidate {effect}, gain {gain:.0f})")
     alarms = [c for c in cases if c["verdict"] != "none"]
     return {"recordings": count, "false_alarms": len(alarms), "rate": len(alarms) / count,
             "max_candidate_gain": max(c["best_gain"] for c in cases), "significant_gain": 100.0,

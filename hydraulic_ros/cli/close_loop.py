@@ -52,7 +52,6 @@ SINE_OFFSET = TARGET - SINE["amplitude"] * math.sin(SINE["phase"])  # the sine s
 STEP_DURATION = 4.0  # s
 SINE_DURATION = 12.0  # s
 RETURN_DURATION = 1.5  # s at the start position between runs (the 15.5 mm move back settles in ~1 s)
-SINE_START_TIMEOUT = 60.0  # s for the setpoint sine process to start, match (its --wait: 15 s, twice) and publish
 IDENTIFICATION_ETA = 1000.0  # m/s^3
 MAX_SPEED = 1.0  # simulated s per wall s: a free-running lockstep graph outruns the Python recorder on a busy
 # machine (measured: 202 diagnostics lost in a row with two graphs on 2 cores; 999 of p1 under pytest-xdist at 1.5)
@@ -162,20 +161,9 @@ def _run_references(g: LockstepGraph, t0: float) -> tuple[float, float]:
     returns (t0, t_end)."""
     g.hold(TARGET)
     g.run_to(t0 + STEP_DURATION)
-    n0 = len(g.setpoints_seen)  # (the held setpoints are in: a later one is the sine's)
-    args = ["sine", "--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
-            repr(SINE["phase"]), "--offset", repr(SINE_OFFSET), "--duration", repr(SINE_DURATION), "--rate", "1000"]
-    for attempt in (1, 2):
-        sine = g.setpoint(args, sim_time=True, wait=False)
-        if g.spin_until(lambda: len(g.setpoints_seen) > n0 and g.trajectory_samples > 0, SINE_START_TIMEOUT):
-            break
-        sine.stop()  # (measured: 3 of 12 cycles on a machine at load 4.6 heard nothing within 30 s)
-        print(f"[close-the-loop] setpoint sine: nothing reached the controller within {SINE_START_TIMEOUT:g} s "
-              + ("(busy machine?); starting it again" if attempt == 1 else ""), file=sys.stderr)
-    else:
-        out = sine.output().strip().splitlines()
-        raise GraphError(f"setpoint sine published nothing in two tries of {SINE_START_TIMEOUT:g} s"
-                       + (f": {out[-1]}" if out else " (it printed nothing; logs in the --out folder)"))
+    sine = g.start_sine(["--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
+                         repr(SINE["phase"]), "--offset", repr(SINE_OFFSET), "--duration", repr(SINE_DURATION),
+                         "--rate", "1000"])
     g.spin_for(0.2)
     t_end = t0 + STEP_DURATION + SINE_DURATION
     g.run_to(t_end)

@@ -49,6 +49,8 @@ from ..topics import label_stamp
 from .common import OneLineParser
 from .processes import start_module, stop_all
 
+SINE_START_TIMEOUT = 60.0  # s for a setpoint sine process to start, match (its --wait: 15 s, twice) and publish
+
 STEP = 0.02
 SINE = dict(amplitude=0.02, omega=0.5, phase=math.pi / 4)
 
@@ -328,6 +330,23 @@ class LockstepGraph:
             raise GraphError(f"setpoint {x:g} m was not heard on the topic within {timeout:g} s")
         self.spin_for(0.1)  # the controller's subscription (reliable) has it too
 
+    def start_sine(self, args, timeout: float = SINE_START_TIMEOUT, tries: int = 2):
+        """Start ``setpoint sine ARGS`` on sim time and wait until its first setpoint and trajectory
+        sample are heard; a process that has published nothing after ``timeout`` s is stopped and
+        started again, ``tries`` times in all (measured: 3 of 12 close-the-loop cycles on a machine at
+        load 4.6 heard nothing within 30 s). Returns the process; raises GraphError after the last try."""
+        n0, t0 = len(self.setpoints_seen), self.trajectory_samples
+        for attempt in range(1, tries + 1):
+            sine = self.setpoint(["sine", *args], sim_time=True, wait=False)
+            if self.spin_until(lambda: len(self.setpoints_seen) > n0 and self.trajectory_samples > t0, timeout):
+                return sine
+            sine.stop()
+            print(f"[graph] setpoint sine: nothing reached the controller within {timeout:g} s"
+                  + ("; starting it again" if attempt < tries else ""), file=sys.stderr)
+        out = sine.output().strip().splitlines()
+        raise GraphError(f"setpoint sine published nothing in {tries} tries of {timeout:g} s"
+                         + (f": {out[-1]}" if out else " (it printed nothing; logs in the log folder)"))
+
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
         p = start_module("hydraulic_ros.nodes.setpoint", args=args, params={"use_sim_time": True} if sim_time else None,
                          namespace=self.namespace, log_dir=self.log_dir, name="setpoint")
@@ -446,12 +465,8 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
         g.setpoint(["step", "--target", repr(target)])
         g.spin_for(0.3)
         g.run_to(step_duration)
-        sine = g.setpoint(["sine", "--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
-                           repr(SINE["phase"]), "--offset", repr(offset), "--duration", repr(sine_duration),
-                           "--rate", "1000"], sim_time=True, wait=False)
-        n0 = len(g.setpoints_seen)
-        if not g.spin_until(lambda: len(g.setpoints_seen) > n0, 30.0):
-            raise GraphError("setpoint sine published nothing: " + sine.output()[-300:])
+        g.start_sine(["--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
+                      repr(SINE["phase"]), "--offset", repr(offset), "--duration", repr(sine_duration), "--rate", "1000"])
         g.spin_for(0.3)
         g.run_to(step_duration + sine_duration)
         t, x, sp, u = g.series()

@@ -170,3 +170,30 @@ def first_exit(procs) -> tuple[str, int] | None:
         if code is not None:
             return p.name, code
     return None
+
+
+class single_threaded_pool:
+    """``with single_threaded_pool(n) as pool``: a spawn ``ProcessPoolExecutor`` of ``n`` workers, each
+    with one numba thread (``NUMBA_NUM_THREADS=1`` while the workers start; the old value comes back
+    after), so ``n`` workers on ``n`` cores do not oversubscribe them (the diagnosis' kernels are
+    numba-parallel). Used by the false-alarm benchmark and the diagnosis tests."""
+
+    def __init__(self, workers: int):
+        self.workers = int(workers)
+
+    def __enter__(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        self._old = os.environ.get("NUMBA_NUM_THREADS")
+        os.environ["NUMBA_NUM_THREADS"] = "1"
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+        return self._pool.__enter__()
+
+    def __exit__(self, *exc):
+        try:
+            return self._pool.__exit__(*exc)
+        finally:
+            if self._old is None:
+                os.environ.pop("NUMBA_NUM_THREADS", None)
+            else:
+                os.environ["NUMBA_NUM_THREADS"] = self._old
