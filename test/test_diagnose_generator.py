@@ -67,11 +67,12 @@ def _diagnose_case(args):
         value = dict(value, position=float(np.round(x0 - 0.005, 4)))
     rec = generate({effect: value} if effect else None, duration=DURATION, seed=seed, controller=controller,
                    params=model_off(P, off, seed) if off else None, hum=1000.0 if hum else 0.0)
-    rep, plot = diagnose(rec, P, log=lambda m: None)
+    result = diagnose(rec, P, log=lambda m: None)
+    rep = result.to_json()
     rep["_injected"] = value
     if effect == "supply_pressure_ripple":  # the report's detection limit, at the injected frequency
         from hydraulic_ros.diagnose.effects.supply_pressure_ripple import limit
-        rep["_limit_pa"] = limit(plot["dg"], (value[1],))["amplitude_pa"][f"{value[1]:g}"]
+        rep["_limit_pa"] = limit(result.evaluator, (value[1],))["amplitude_pa"][f"{value[1]:g}"]
     return i, rep
 
 
@@ -105,7 +106,7 @@ def test_concealed_effect_named_with_its_parameter(reports, i):
         assert abs(v["params"]["frequency"] - value[1]) <= 0.01 * value[1], v["params"]
         # the report's detection limit predicts the held-out gain: SIGNIFICANT_GAIN (A / limit)^2
         # (measured 244 vs 258 and 174 vs 162; a chi-square gain of ~200 scatters by ~2 sqrt(200) = 14 %)
-        from hydraulic_ros.diagnose.verdict import SIGNIFICANT_GAIN
+        from hydraulic_ros.diagnose.thresholds import SIGNIFICANT_GAIN
         predicted = SIGNIFICANT_GAIN * (value[0] / rep["_limit_pa"]) ** 2
         assert abs(v["evidence"]["heldout_chi2_gain"] / predicted - 1.0) <= 0.25, (v["evidence"], predicted)
     if isinstance(value, tuple) and value[0] in ("p1", "p2"):

@@ -91,6 +91,6 @@ def test_mains_hum_on_p_s_alone_is_not_a_pump_ripple():
     rec = generate(None, duration=DURATION, seed=45, controller="p", params=model_off(p, 0.1, 45),
                    supply_sensor=True)
     rec.p_s = rec.p_s + 900.0 * np.sin(2 * np.pi * 59.97 * rec.t + 0.3)
-    rep, _ = diagnose(rec, p, log=lambda m: None)
+    rep = diagnose(rec, p, log=lambda m: None).to_json()
     assert rep["verdict"]["effect"] == "none", rep["verdict"]["statement"]
     assert all(c["heldout_chi2_gain"] < 100 for c in rep["supply"]["candidates"]), rep["supply"]["candidates"]

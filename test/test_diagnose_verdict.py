@@ -5,7 +5,9 @@ import json
 import pytest
 
 from hydraulic_ros.diagnose import effects
-from hydraulic_ros.diagnose.verdict import SIGNIFICANT_GAIN, judge
+from hydraulic_ros.diagnose.result import Candidate
+from hydraulic_ros.diagnose.thresholds import SIGNIFICANT_GAIN
+from hydraulic_ros.diagnose.verdict import judge
 
 CH = ("x_v", "p1", "p2", "force")
 
@@ -19,12 +21,11 @@ def _row(name, gain, after, ci=None, size=10.0, variant=0):
     eff = effects.load([name])[0]
     var = eff.variants[variant]
     main = var.params[0]
-    return {"effect": name, "kind": eff.kind, "form": var.label, "params": {main.name: 1.0},
-            "ci95": {main.name: list(ci or (main.neutral + 1.0, main.neutral + 2.0))},
-            "heldout_chi2_gain": float(gain), "effect_size": size, "subsystems": list(eff.subsystems),
-            "signature": eff.signature, "separating_test": eff.separating_test, "lookalikes": list(eff.lookalikes),
-            "heldout": _stats(after), "structure": _stats(after), "recalibrated": {}, "_variant": var,
-            "_effect": eff}
+    return Candidate(effect=name, kind=eff.kind, form=var.label, params={main.name: 1.0},
+                     ci95={main.name: list(ci or (main.neutral + 1.0, main.neutral + 2.0))},
+                     heldout_chi2_gain=float(gain), effect_size=size, subsystems=list(eff.subsystems),
+                     signature=eff.signature, separating_test=eff.separating_test, lookalikes=list(eff.lookalikes),
+                     heldout=_stats(after), structure=_stats(after), variant=var, definition=eff)
 
 
 def _base(ratios):
@@ -34,24 +35,24 @@ def _base(ratios):
 def test_named_when_one_candidate_leaves_white_noise():
     rows = [_row("payload_mass", 5e5, (1, 1, 1, 1.3)), _row("pressure_sensor_offset", 4.9e5, (1, 8.4, 1, 1.3)),
             _row("load_spring", 4.95e5, (1, 1, 1, 19.0))]
-    v, chosen = judge(None, _base((1, 1, 1, 4500)), rows)
-    assert v["effect"] == "payload_mass" and chosen is rows[0]
-    assert "look-alikes ruled out" in v["statement"] and "leaves structure in p1" in v["statement"]
+    v, chosen = judge(_base((1, 1, 1, 4500)), rows, [])
+    assert v.effect == "payload_mass" and chosen is rows[0]
+    assert "look-alikes ruled out" in v.statement and "leaves structure in p1" in v.statement
 
 
 def test_two_explanations_within_the_tie_margin_are_ambiguous_with_the_separating_test():
     rows = [_row("payload_mass", 5.0e5, (1, 1, 1, 1.3)), _row("pressure_sensor_offset", 4.7e5, (1, 1.2, 1, 1.4))]
-    v, chosen = judge(None, _base((1, 1, 1, 4500)), rows)
-    assert v["effect"] == "ambiguous" and chosen is None
-    assert v["between"] == ["pressure_sensor_offset", "payload_mass"]  # the sensor artefact first
-    assert "Separating test" in v["statement"] and v["separating_test"]
+    v, chosen = judge(_base((1, 1, 1, 4500)), rows, [])
+    assert v.effect == "ambiguous" and chosen is None
+    assert v.between == ["pressure_sensor_offset", "payload_mass"]  # the sensor artefact first
+    assert "Separating test" in v.statement and v.separating_test
 
 
 def test_a_more_elaborate_rival_that_is_no_better_is_no_tie():
     """Parsimony: a spring (2 parameters) nearly as good as a payload (1) does not make it ambiguous."""
     rows = [_row("payload_mass", 5.0e5, (1, 1, 1, 1.3)), _row("load_spring", 4.99e5, (1, 1, 1, 1.4))]
-    v, _ = judge(None, _base((1, 1, 1, 4500)), rows)
-    assert v["effect"] == "payload_mass"
+    v, _ = judge(_base((1, 1, 1, 4500)), rows, [])
+    assert v.effect == "payload_mass"
 
 
 @pytest.mark.parametrize("why,row", [
@@ -63,8 +64,8 @@ def test_a_more_elaborate_rival_that_is_no_better_is_no_tie():
 def test_no_explanation_no_name(why, row):
     """Clean baseline: a candidate that fails any test is not named; the verdict is none. With the
     baseline's structure the same candidate gives unexplained, with where and what came closest."""
-    v, _ = judge(None, _base((1, 1, 1, 1)), [row])
-    assert v["effect"] == "none", (why, v)
+    v, _ = judge(_base((1, 1, 1, 1)), [row], [])
+    assert v.effect == "none", (why, v)
 
 
 def test_shared_payload_without_force_effects_is_unexplained_where_it_is(tmp_path):

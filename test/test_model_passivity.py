@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from hydraulic_ros.model import passivity as pv
+from hydraulic_ros.model import plant
 from hydraulic_ros.model.parameters import load_parameters
 from hydraulic_ros.sim.closed_loop import simulate_open_loop
 
@@ -42,7 +43,7 @@ def test_dissipation_rate_matches_its_closed_form():
         g = p["alpha0"] + p["alpha1"] * np.exp(-(v / p["v_s"]) ** 2)
         want = (p["sigma0"] ** 2 * abs(v) * z * z / g + p["alpha2"] * v * v
                 + p["sigma1"] * v * v * (1 - p["sigma0"] * z * np.sign(v) / g))
-        assert pv.friction_power(0.0, y, P) == pytest.approx(want, rel=1e-9, abs=1e-12)
+        assert plant.friction_power(0.0, y, P) == pytest.approx(want, rel=1e-9, abs=1e-12)
 
 
 def test_energy_account_passive_and_not():

@@ -21,7 +21,7 @@ def run_diagnose_benchmark(duration: float = 30.0, seed: int = 11, effects=None)
     rec = generate({"internal_leakage": 1e-11}, duration=duration, seed=seed, hum=1000.0)
     t0 = time.perf_counter()
     c0 = time.process_time()
-    rep, _ = diagnose(rec, p, names, log=lambda m: None)
+    rep = diagnose(rec, p, names, log=lambda m: None).to_json()
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
     try:
@@ -46,7 +46,7 @@ def _clean_case(args):
     p = load_parameters()
     rec = generate(None, duration=duration, seed=seed, controller=controller,
                    params=model_off(p, off, seed) if off else None, hum=1000.0 if hum else 0.0)
-    rep, _ = diagnose(rec, p, log=lambda m: None)
+    rep = diagnose(rec, p, log=lambda m: None).to_json()
     best = max(rep["candidates"], key=lambda c: c["heldout_chi2_gain"])
     return seed, rep["verdict"]["effect"], float(best["heldout_chi2_gain"]), best["effect"]
 

@@ -294,17 +294,19 @@ def _start(effect, out_dir, sigma1, log):
 
 
 def _diagnose(rec_path: str, model_file: str, out_dir: str, plots: bool) -> tuple[dict, str]:
-    """``hydraulic-diagnose REC --params MODEL --out DIR/diagnosis --write-params DIR/diagnosed_params.yaml``:
-    (verdict, written file)."""
-    from ..cli.diagnose import main as diagnose_main
+    """The diagnosis of the identification run through the library (what ``hydraulic-diagnose REC
+    --params MODEL --out DIR/diagnosis --write-params DIR/diagnosed_params.yaml`` does): (verdict as
+    in report.json, written parameter file)."""
+    from ..diagnose.engine import MIN_DURATION, diagnose
+    from ..model.parameters import load_parameters
+    from ..recording import read_recording
+    from .diagnose import write_outputs
 
     written = os.path.join(out_dir, "diagnosed_params.yaml")
-    args = [rec_path, "--params", model_file, "--out", os.path.join(out_dir, "diagnosis"), "--write-params", written]
-    code = diagnose_main(args + ([] if plots else ["--no-plots"]))
-    if code != 0:
-        raise GraphError(f"hydraulic-diagnose exited {code} on {rec_path}")
-    with open(os.path.join(out_dir, "diagnosis", "report.json"), encoding="utf-8") as fh:
-        return json.load(fh)["verdict"], written
+    rec = read_recording(rec_path, min_duration_s=MIN_DURATION, regularise=True)
+    result = diagnose(rec, load_parameters(model_file), log=lambda m: print(m, file=sys.stderr, flush=True))
+    write_outputs(result, os.path.join(out_dir, "diagnosis"), written, source=rec_path, plots=plots)
+    return result.to_json()["verdict"], written
 
 
 def _unsettled(verdict: dict) -> dict:

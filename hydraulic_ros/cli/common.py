@@ -2,22 +2,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import sys
 
-import numpy as np
+from ..arguments import OneLineParser  # noqa: F401 - re-exported
 from ..exceptions import CliError  # noqa: F401 - re-exported
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """The one argument parser of every command (tools and nodes): a usage error is one line
-    ``PROG: error: MESSAGE`` on stderr, exit code 2."""
-
-    def error(self, message):  # noqa: D401 - argparse API
-        first = message.splitlines()[0] if message else "bad arguments"
-        self.exit(2, f"{self.prog}: error: {first}\n")
+from ..jsonio import dumps, to_jsonable  # noqa: F401 - re-exported
 
 
 def positive_float(name: str):
@@ -32,23 +23,8 @@ def positive_float(name: str):
     return conv
 
 
-def to_jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    return obj
-
-
 def print_json(obj) -> None:
-    print(json.dumps(to_jsonable(obj), indent=2))
+    print(dumps(obj))
 
 
 class _PrefixedWarnings(logging.Handler):

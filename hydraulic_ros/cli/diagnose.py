@@ -16,7 +16,7 @@ import shutil
 import sys
 import tempfile
 
-from .common import OneLineParser, show_warnings
+from .common import CliError, OneLineParser, run_cli
 
 PROG = "hydraulic-diagnose"
 
@@ -36,83 +36,86 @@ def _parser():
     return p
 
 
-def _fail(msg: str) -> int:
-    print(f"{PROG}: error: {msg}", file=sys.stderr)
-    return 2
-
-
-def main(argv=None) -> int:
-    """Entry point; returns the exit code."""
-    show_warnings(PROG)
+def main_impl(argv=None) -> int:
+    """The command (bad input raises CliError: one line, exit 2, nothing written)."""
     args = _parser().parse_args(argv)
-    from ..model.parameters import ParameterError, load_parameters
-    from ..recording import RecordingError, read_bode, read_recording
+    from ..model.parameters import load_parameters
+    from ..recording import read_bode, read_recording
     if (args.recording is None) == (args.bode is None):
-        return _fail("give either a RECORDING or --bode FILE")
+        raise CliError("give either a RECORDING or --bode FILE")
     try:
         params = load_parameters(args.params)
-    except (ParameterError, OSError) as e:
-        return _fail(str(e).splitlines()[0])
+    except OSError as e:
+        raise CliError(str(e).splitlines()[0]) from None
     names = None
     if args.effects:
         from ..diagnose import effects as eff
         names = [n.strip() for n in args.effects.split(",") if n.strip()]
         bad = [n for n in names if n not in eff.ALL]
         if bad:
-            return _fail(f"unknown effect '{bad[0]}'; known: {', '.join(eff.ALL)}")
+            raise CliError(f"unknown effect '{bad[0]}'; known: {', '.join(eff.ALL)}")
     say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     if os.path.exists(args.out) and not os.path.isdir(args.out):
-        return _fail(f"--out {args.out} exists and is not a folder")
+        raise CliError(f"--out {args.out} exists and is not a folder")
     if args.write_params:
         if os.path.isdir(args.write_params):
-            return _fail(f"--write-params {args.write_params} is a folder, expected a file name")
+            raise CliError(f"--write-params {args.write_params} is a folder, expected a file name")
         folder = os.path.dirname(os.path.abspath(args.write_params))
         if not os.path.isdir(folder):
-            return _fail(f"--write-params {args.write_params}: folder {folder} does not exist")
+            raise CliError(f"--write-params {args.write_params}: folder {folder} does not exist")
         if args.bode:
-            return _fail("--write-params needs a RECORDING (a Bode diagnosis fits no plant parameters)")
-    from ..diagnose.report import plot_time, write_parameters, write_report
+            raise CliError("--write-params needs a RECORDING (a Bode diagnosis fits no plant parameters)")
     if args.bode:
-        from ..diagnose.bode import diagnose_bode, plot_bode
+        from ..diagnose.bode import diagnose_bode
         try:
             bd = read_bode(args.bode)
-        except (RecordingError, OSError) as e:
-            return _fail(str(e).splitlines()[0])
-        vm = args.valve_model or "second-order"
-        rep = diagnose_bode(bd, params, vm, log=say)
-        plot, plotter = {"bd": bd, "params": params}, (None if args.no_plots else plot_bode)
+        except OSError as e:
+            raise CliError(str(e).splitlines()[0]) from None
+        result = diagnose_bode(bd, params, args.valve_model or "second-order", log=say)
     else:
         from ..diagnose.engine import MIN_DURATION, diagnose
         try:
             rec = read_recording(args.recording, min_duration_s=MIN_DURATION, regularise=True)
-        except (RecordingError, OSError) as e:
-            return _fail(str(e).splitlines()[0])
+        except OSError as e:
+            raise CliError(str(e).splitlines()[0]) from None
         for w in rec.warnings:
             say(f"{PROG}: warning: {w}")
         try:
-            rep, plot = diagnose(rec, params, names, log=say)
+            result = diagnose(rec, params, names, log=say)
         except ValueError as e:
-            return _fail(str(e).splitlines()[0])
-        plotter = None if args.no_plots else plot_time
-    # write into a temporary folder, then move: nothing half-written on failure
-    parent = os.path.dirname(os.path.abspath(args.out))
+            raise CliError(str(e).splitlines()[0]) from None
+    write_outputs(result, args.out, args.write_params, source=args.recording or "", plots=not args.no_plots)
+    say(f"{PROG}: wrote {args.out}/report.json, summary.md" + ("" if args.no_plots else " and plots")
+        + (f", {args.write_params}" if args.write_params else "") + f"; verdict {result.to_json()['verdict']['effect']}")
+    return 0
+
+
+def write_outputs(result, out: str, write_params: str | None = None, source: str = "", plots: bool = True) -> None:
+    """Write a diagnosis' report (and its parameter file) through a temporary folder, then move it in
+    place: nothing half-written on failure."""
+    from ..diagnose.parameter_file import write_parameters
+    from ..diagnose.report import write_report
+
+    parent = os.path.dirname(os.path.abspath(out))
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=".diagnose-", dir=parent)
     try:
-        write_report(tmp, rep, plot, plotter)
-        if args.write_params:
-            write_parameters(os.path.join(tmp, "_params.yaml"), rep, source=args.recording or "")
-        os.makedirs(args.out, exist_ok=True)
+        write_report(tmp, result, plots=plots)
+        if write_params:
+            write_parameters(os.path.join(tmp, "_params.yaml"), result.to_json(), source=source)
+        os.makedirs(out, exist_ok=True)
         for f in os.listdir(tmp):
             if f != "_params.yaml":
-                shutil.move(os.path.join(tmp, f), os.path.join(args.out, f))
-        if args.write_params:
-            os.replace(os.path.join(tmp, "_params.yaml"), args.write_params)
+                shutil.move(os.path.join(tmp, f), os.path.join(out, f))
+        if write_params:
+            os.replace(os.path.join(tmp, "_params.yaml"), write_params)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    say(f"{PROG}: wrote {args.out}/report.json, summary.md" + ("" if args.no_plots else " and plots")
-        + (f", {args.write_params}" if args.write_params else "") + f"; verdict {rep['verdict']['effect']}")
-    return 0
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit code (0 whenever the diagnosis ran, 2 on bad input)."""
+    return run_cli(main_impl, argv, prog=PROG)
 
 
 if __name__ == "__main__":

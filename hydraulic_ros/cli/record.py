@@ -23,7 +23,7 @@ import signal
 import sys
 import time
 
-from ..recording.csv_io import RecordingError, read_recording, write_recording_csv, validate_recording
+from ..recording import RecordingError, read_recording, validate_recording, write_recording_csv
 
 from .common import OneLineParser, show_warnings
 

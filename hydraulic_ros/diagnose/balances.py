@@ -284,7 +284,7 @@ class Kinematics:
         the smoothed derivatives (x = y + tau y' or y + 2 tau y' + tau^2 y'': the derivatives of a
         smoothed y, so no noise is amplified); ``x``: the per-sample true position for the hydraulic
         balance (default y)."""
-        from .residuals import white_noise_std
+        from .noise import white_noise_std
 
         y = np.asarray(y, float)
         self.x = np.ascontiguousarray(y if x is None else x, float)

@@ -5,6 +5,8 @@ frequency, validate on the rest. Candidates: valve_transport_delay (the model
 times exp(-s d)) and, as its rival, an extra lag (time constant re-fitted)."""
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 from scipy.optimize import minimize_scalar
 
@@ -28,8 +30,47 @@ def _res(bd, g):
     return bd.gain_db - gain, bd.phase_deg - ph
 
 
-def diagnose_bode(bd, params, valve_model="first-order", log=print):
-    """Report dict (same fields as the time-domain one, frequency in place of time)."""
+@dataclass
+class BodeDiagnosis:
+    """The result of :func:`diagnose_bode`: ``to_json()`` is the report (same fields as the
+    time-domain one, frequency in place of time), ``plot(out_dir)`` writes ``bode.png``."""
+
+    report: dict
+    data: object = field(repr=False, default=None)  # the BodeData measured
+    params: object = field(repr=False, default=None)  # the PlantParameters of the model
+
+    @property
+    def verdict(self) -> dict:
+        return self.report["verdict"]
+
+    def to_json(self) -> dict:
+        return self.report
+
+    def plot(self, out_dir: str) -> list:
+        """``bode.png`` in ``out_dir``: measured, baseline and improved model, and the phase residual."""
+        return [plot_bode(out_dir, self.report, {"bd": self.data, "params": self.params})]
+
+
+def diagnose_bode(bd, params, valve_model="first-order", log=print) -> BodeDiagnosis:
+    """Diagnosis of valve Bode data against the valve model.
+
+    Parameters
+    ----------
+    bd : BodeData
+        Frequencies [Hz], gain [dB] and phase [deg] (:func:`hydraulic_ros.recording.read_bode`).
+    params : PlantParameters
+        The model (its ``tau``, ``tau_d``).
+    valve_model : str
+        ``first-order`` or ``second-order``.
+    log : callable
+        Progress sink.
+
+    Returns
+    -------
+    BodeDiagnosis
+        Fit on every other frequency, validated on the others; candidates: a transport delay and an
+        extra lag.
+    """
     w = bd.omega
     f = bd.f_hz
     fit_i = np.arange(0, len(f), 2)
@@ -86,7 +127,7 @@ def diagnose_bode(bd, params, valve_model="first-order", log=print):
     else:
         verdict = {"effect": "none", "params": {}, "statement": "the valve model fits the Bode data within the scatter"}
         imp = base
-    return {
+    return BodeDiagnosis({
         "bode": {"source": bd.source if hasattr(bd, "source") else "", "valve_model": valve_model,
                  "tau_s": params["tau"], "tau_d_s": params["tau_d"]},
         "validation": {"f_start_hz": float(f[val_i].min()), "f_end_hz": float(f[val_i].max()),
@@ -96,10 +137,10 @@ def diagnose_bode(bd, params, valve_model="first-order", log=print):
         "candidates": cands,
         "verdict": verdict,
         "improved": {"fit": imp, "effect": verdict["effect"]},
-    }
+    }, data=bd, params=params)
 
 
-def plot_bode(out_dir, rep, plot):
+def plot_bode(out_dir, rep, plot) -> str:
     """bode.png: measured vs baseline vs improved model, and the phase residual."""
     import os
 
@@ -134,5 +175,7 @@ def plot_bode(out_dir, rep, plot):
     axs[2].set_ylabel("phase residual [deg]")
     axs[2].set_xlabel("f [Hz]")
     axs[2].legend()
-    fig.savefig(os.path.join(out_dir, "bode.png"), dpi=80)
+    path = os.path.join(out_dir, "bode.png")
+    fig.savefig(path, dpi=80)
     plt.close(fig)
+    return path

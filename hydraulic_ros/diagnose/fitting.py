@@ -13,11 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .model import SUBSYSTEM_CHANNELS, BalanceModel
-from .residuals import white_noise_std
+from .model import BalanceModel
 from .sensors import SensorArtefacts
 
-BLOCK = 50  # samples per block of the structure statistic (50 ms)
 LOSS_SCALE = 3.0  # soft-L1 loss: residuals beyond 3 sigma count less than quadratically
 
 
@@ -78,17 +76,15 @@ def current_value(params, art, prm: Param, base_mass: float) -> float:
     return float(params["mass"] - base_mass)
 
 
-def channels_of(subsystems) -> tuple:
-    return tuple(c for s in subsystems for c in SUBSYSTEM_CHANNELS[s])
-
-
 def residual_vector(model: BalanceModel, res: dict, art: SensorArtefacts, params) -> np.ndarray:
-    """Noise-normalised residuals of the channels in ``res``, concatenated (left-out samples dropped)."""
+    """Whitened residuals of the channels in ``res``, concatenated (left-out samples dropped): each
+    channel's residual through its noise model's innovations filter (:mod:`.noise`), unit variance
+    where it is noise (generalised least squares)."""
     parts = []
     for c, r in res.items():
-        s = model.force_sigma(art, params) if c == "force" else model.sigma[c]
-        x = np.asarray(r).ravel()
-        parts.append(x[np.isfinite(x)] / s)
+        nz = model.force_noise(art, params) if c == "force" else model.noise[c]
+        x = nz.innovations(np.asarray(r)).ravel()
+        parts.append(x[np.isfinite(x)])
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
@@ -217,57 +213,6 @@ def _intervals(J, r, free, vals) -> dict:
         else:
             out[p] = (v - 1.96 * sd * p.scale, v + 1.96 * sd * p.scale)
     return out
-
-
-# ----------------------------------------------------------------------------- held-out statistics
-
-def _blocks(r: np.ndarray, B: int):
-    """Block means over contiguous finite runs (windows are rows of a 2-D residual)."""
-    rows = r if r.ndim == 2 else r[None, :]
-    out = []
-    for row in rows:
-        ok = np.isfinite(row)
-        if ok.all():
-            runs = [row]
-        else:
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-            runs = [row[a:b] for a, b in zip(edges[::2], edges[1::2])]
-        for run in runs:
-            nb = run.size // B
-            if nb:
-                out.append(run[:nb * B].reshape(nb, B).mean(axis=1))
-    return np.concatenate(out) if out else np.zeros(0)
-
-
-def channel_statistics(r, sigma: float, u=None) -> dict:
-    """Held-out statistics of one channel's residual ``r`` against the channel's noise ``sigma``:
-    ``chi2`` (sum of (r/sigma)^2), ``n``, ``rms_over_noise``, ``block_ratio`` (mean square of
-    50-sample block means over sigma^2/50: 1 for white noise at the noise level, large for any
-    slow structure), ``white_noise`` (the residual's own white level) and ``xcorr_u`` (largest
-    |correlation| of the block means with those of the input ``u`` over lags 0..5 blocks)."""
-    r = np.asarray(r, float)
-    x = r[np.isfinite(r)]
-    bm = _blocks(r, BLOCK)
-    out = {"n": int(x.size), "chi2": float(np.sum((x / sigma) ** 2)),
-           "rms_over_noise": float(np.sqrt(np.mean(x ** 2)) / sigma) if x.size else float("nan"),
-           "block_ratio": float(np.mean(bm ** 2) / (sigma ** 2 / BLOCK)) if bm.size else float("nan"),
-           "n_blocks": int(bm.size), "white_noise": white_noise_std(x) if x.size > 3 else float("nan")}
-    if u is not None:
-        ub = _blocks(np.where(np.isfinite(r), u, np.nan), BLOCK)
-        out["xcorr_u"] = _max_xcorr(bm, ub) if bm.size == ub.size and bm.size > 10 else 0.0
-    return out
-
-
-def _max_xcorr(a, b, max_lag: int = 5) -> float:
-    a = a - a.mean()
-    b = b - b.mean()
-    den = math.sqrt(float(a @ a) * float(b @ b))
-    if den <= 0:
-        return 0.0
-    best = 0.0
-    for k in range(max_lag + 1):
-        best = max(best, abs(float(a[k:] @ b[:b.size - k])) / den)
-    return best
 
 
 # ----------------------------------------------------------------------------- profiled fits

@@ -75,40 +75,30 @@ def _lag(x, dt, tau):
     return y
 
 
-# effect name -> how it is injected: plant extension changes, sensor-chain changes
-def _inject(base, effects: dict | None):
+def inject_effects(base, effects: dict | None):
+    """The true plant and sensor-chain changes that carry ``effects`` ({name: size}, each size as its
+    effect module's ``inject`` takes it: :meth:`.effects.base.Effect.inject`).
+
+    Returns
+    -------
+    (PlantParameters, dict)
+        The plant with the effects' plant parameters set, and the :class:`SensorArtefacts` fields
+        to change.
+    """
+    from ..model.parameters import PARAMETER_NAMES
+    from ..model.sensors import SENSOR_PARAMETERS
+    from .effects import by_name
+
     plant, sens = {}, {}
     for name, value in (effects or {}).items():
-        if name == "internal_leakage":
-            form, c = value if isinstance(value, tuple) else ("laminar", value)
-            plant["leakage_coefficient" if form == "laminar" else "leakage_turbulent_coefficient"] = float(c)
-        elif name == "payload_mass":
-            plant["mass"] = base["mass"] + float(value)
-        elif name == "position_dependent_friction":
-            if isinstance(value, dict):
-                plant.update(friction_bump_height=value["height"], friction_bump_position=value["position"],
-                             friction_bump_width=value["width"])
-            else:
-                plant["friction_position_gradient"] = float(value)
-        elif name == "load_spring":
-            plant["load_spring_stiffness"], plant["load_spring_position"] = map(float, value)
-        elif name == "supply_pressure_ripple":
-            plant["supply_ripple_amplitude"], plant["supply_ripple_frequency"] = map(float, value)
-        elif name in ("pressure_sensor_offset", "pressure_sensor_gain"):
-            ch, v = value
-            sens[("offset_" if name.endswith("offset") else "gain_") + ch] = float(v)
-        elif name == "sensor_lag":
-            tau, order = value if isinstance(value, tuple) else (value, 1)
-            sens.update(position_lag=float(tau), position_lag_order=int(order))
-        else:
-            plant[PLANT_PARAMETER[name]] = float(value)
+        for k, v in by_name(name).inject(value, base).items():
+            if k in PARAMETER_NAMES:
+                plant[k] = v
+            elif k in SENSOR_PARAMETERS:
+                sens[SENSOR_PARAMETERS[k][0]] = v
+            else:  # pragma: no cover - a catalogue bug (the completeness test checks every effect)
+                raise ValueError(f"effect {name} injects unknown parameter {k!r}")
     return (base.replace(**plant) if plant else base), sens
-
-
-PLANT_PARAMETER = {"valve_transport_delay": "valve_delay", "valve_deadband": "deadband_width",
-                   "valve_asymmetry": "asymmetry_ratio", "supply_pressure_drop": "supply_droop",
-                   "entrained_air": "air_fraction", "friction_drift": "friction_drift_rate",
-                   "valve_null_bias": "valve_null_bias", "direction_dependent_friction": "friction_direction_ratio"}
 
 
 def _continued(plant, t0: float):
@@ -158,7 +148,7 @@ def generate(effects: dict | None = None, duration: float = 20.0, seed: int = 0,
     from ..control.sliding_mode import SlidingModeGains
 
     base = params or load_parameters()
-    plant, sens = _inject(base, effects)
+    plant, sens = inject_effects(base, effects)
     chain = chain or SensorChain(hum_amplitude=hum)
     if sens:
         chain = replace(chain, artefacts=chain.artefacts.with_(**sens))

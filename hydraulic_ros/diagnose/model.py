@@ -18,14 +18,13 @@ from scipy.signal import savgol_filter
 
 from .balances import (Kinematics, burst_mask, force_kernel, hydraulic_kernel, segment_bounds, segments,
                        valve_prediction, window_residuals)
-from .residuals import white_noise_std
+from .channels import CHANNELS, SUBSYSTEM_CHANNELS  # noqa: F401 - re-exported for the effect modules
+from .noise import ChannelNoise, white_noise_std
 from .sensors import SensorArtefacts, find_mains_hum, position_from_lagged
 
 WINDOW = 500  # samples per hydraulic replay window
 N_SUB = 1  # substeps per sample of the hydraulic replay (2 changes it by < 0.5 Pa)
 Z_ITER = 3  # Gauss-Newton steps for each force segment's initial bristle state
-CHANNELS = ("x_v", "p1", "p2", "force")
-SUBSYSTEM_CHANNELS = {"valve": ("x_v",), "hydraulic": ("p1", "p2"), "force": ("force",)}
 P0_PRIOR = 0.3  # prior std of a window's initial pressure, in units of the pressure noise
 
 
@@ -67,10 +66,22 @@ class BalanceModel:
 
     # -- preprocessing --------------------------------------------------------
     def _set_noise(self):
-        self.sigma = {c: max(white_noise_std(x), 1e-12) for c, x in
+        """A first noise estimate from the signals themselves (white, robust second differences);
+        the force balance's follows from the pressure sensors' until :meth:`set_noise` is called."""
+        self.noise = {c: ChannelNoise.white(max(white_noise_std(x), 1e-12)) for c, x in
                       (("x_v", self.x_v), ("p1", self.p["p1"]), ("p2", self.p["p2"]))}
-        self.sigma["force"] = None  # from the pressure sensors' noise until set_noise_from
+        self.noise["force"] = None
         self.p_smooth = {c: savgol_filter(self.p[c], 21, 2) for c in ("p1", "p2")}
+
+    @property
+    def sigma(self) -> dict:
+        """Per-channel marginal noise level (channel unit; ``force`` None until estimated)."""
+        return {c: (n.level if n is not None else None) for c, n in self.noise.items()}
+
+    def set_noise(self, noise: dict) -> None:
+        """Set the channels' noise models (:class:`~.noise.ChannelNoise`, e.g. estimated from a
+        residual by :func:`.noise.estimate_noise`)."""
+        self.noise.update({c: n for c, n in noise.items() if n is not None})
 
     def set_noise_from(self, res: dict) -> dict:
         """Noise level of each channel from a residual's white part (robust second differences):
@@ -79,8 +90,8 @@ class BalanceModel:
         for c, r in res.items():
             s = white_noise_std(np.asarray(r).ravel())
             if np.isfinite(s) and s > 0:
-                self.sigma[c] = s
-        return dict(self.sigma)
+                self.noise[c] = ChannelNoise.white(s)
+        return dict(self.noise)
 
     def remove_mains_hum(self, params) -> dict:
         """Find a mains line in each pressure channel's hydraulic residual (``params``' model: the
@@ -92,7 +103,7 @@ class BalanceModel:
         res = self.residuals(params, SensorArtefacts(), "all", ("hydraulic",))
         t = self.rec.t - self.rec.t[0]
         found = {}
-        idx = self._window_index(self._all_windows()).ravel()
+        idx = self.window_index(self._all_windows()).ravel()
         for c in ("p1", "p2"):
             r = np.zeros(self.n)
             ok = np.zeros(self.n, dtype=bool)
@@ -115,7 +126,8 @@ class BalanceModel:
     def _all_windows(self):
         return np.concatenate([self.spans["fit"].windows, self.spans["val"].windows])
 
-    def _window_index(self, starts):
+    def window_index(self, starts) -> np.ndarray:
+        """Sample indices (windows x samples) of the hydraulic windows starting at ``starts``."""
         return np.asarray(starts)[:, None] + np.arange(self.window)[None, :]
 
     def kinematics(self, art: SensorArtefacts) -> Kinematics:
@@ -138,13 +150,14 @@ class BalanceModel:
             v = self._valve[key] = valve_prediction(params, self.u, self.x_v[0], self.dt)
         return v
 
-    def force_sigma(self, art: SensorArtefacts, params) -> float:
-        """White-noise level of the force residual [N]: as set from a residual, else from the
-        pressure sensors' noise."""
-        if self.sigma.get("force"):
-            return float(self.sigma["force"])
+    def force_noise(self, art: SensorArtefacts, params) -> ChannelNoise:
+        """Noise model of the force residual [N]: as estimated from a residual, else white at the
+        level the pressure sensors' noise gives (``A1 sigma_p1``, ``A2 sigma_p2``)."""
+        if self.noise.get("force") is not None:
+            return self.noise["force"]
         a1, a2 = params.area_1, params.area_2
-        return float(np.hypot(a1 * self.sigma["p1"] / art.gain_p1, a2 * self.sigma["p2"] / art.gain_p2))
+        return ChannelNoise.white(float(np.hypot(a1 * self.noise["p1"].level / art.gain_p1,
+                                                 a2 * self.noise["p2"].level / art.gain_p2)))
 
     # -- residuals ----------------------------------------------------------------
     def residuals(self, params, art: SensorArtefacts, span: str, subsystems=("valve", "hydraulic", "force")) -> dict:
@@ -172,7 +185,7 @@ class BalanceModel:
         key = (starts[0], starts[-1], len(starts)) if len(starts) else (0, 0, 0)
         cache = self.__dict__.setdefault("_meas_cache", {})
         if cache.get("key") != (key, id(self.p["p1"]), id(self.p["p2"])):
-            idx = self._window_index(starts)
+            idx = self.window_index(starts)
             cache["key"] = (key, id(self.p["p1"]), id(self.p["p2"]))
             cache["meas"] = np.ascontiguousarray(np.stack([self.p["p1"][idx], self.p["p2"][idx]], axis=2))
             cache["p0"] = np.stack([self.p_smooth["p1"][starts], self.p_smooth["p2"][starts]], axis=1)
@@ -189,7 +202,7 @@ class BalanceModel:
         out = np.empty((nw, L, 2))
         sens = np.empty((nw, L, 2, 2))
         hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
-        w = 1.0 / np.array([self.sigma["p1"], self.sigma["p2"]]) ** 2
+        w = 1.0 / np.array([self.noise["p1"].level, self.noise["p2"].level]) ** 2
         r = np.empty_like(out)
         window_residuals(mw["meas"], out, sens, g, off, w, 1.0 / P0_PRIOR ** 2, r)
         return {"p1": r[:, :, 0], "p2": r[:, :, 1]}

@@ -1,28 +1,11 @@
-"""report.json, summary.md, the parameter file and PNG plots of a diagnosis (design:
-recordings-and-diagnosis.md)."""
+"""``report.json``, ``summary.md`` and the figures of a diagnosis (the report's layout: the design
+page, docs/design/diagnosis.md)."""
 from __future__ import annotations
 
-import json
 import os
 
-import numpy as np
-
-CHANNELS = ("x_v", "p1", "p2", "force")
-
-
-def _clean(o):
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        return float(o) if np.isfinite(o) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return o
-
+from ..jsonio import write_json
+from .channels import CHANNELS
 
 def _fmt(x) -> str:
     return f"{x:.4g}" if isinstance(x, (float, int)) and not isinstance(x, bool) else str(x)
@@ -112,94 +95,29 @@ def summary_text(rep: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_report(out_dir: str, rep: dict, plot: dict | None = None, plotter=None) -> None:
-    """Write report.json, summary.md and plots into ``out_dir`` (created)."""
+def write_report(out_dir: str, result, plots: bool = True) -> list:
+    """Write ``report.json``, ``summary.md`` and (``plots``) the figures of a diagnosis into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str
+        Output folder (created).
+    result : Diagnosis or BodeDiagnosis
+        The typed result (``to_json()``, ``plot(out_dir)``).
+    plots : bool
+        Also write the PNG figures.
+
+    Returns
+    -------
+    list of str
+        The files written.
+    """
     os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "report.json"), "w") as f:
-        json.dump(_clean(rep), f, indent=2)
-    with open(os.path.join(out_dir, "summary.md"), "w") as f:
+    rep = result.to_json()
+    files = [os.path.join(out_dir, "report.json"), os.path.join(out_dir, "summary.md")]
+    write_json(files[0], rep)
+    with open(files[1], "w", encoding="utf-8") as f:
         f.write(summary_text(rep))
-    if plotter is not None:
-        plotter(out_dir, rep, plot)
-
-
-def parameter_file_contents(rep: dict, source: str = "") -> tuple[dict, dict, str]:
-    """(values, comments, header) of the parameter file a diagnosis writes: every PlantParameters
-    value (recalibrated, plus a named effect's extension parameters), then the sensor artefacts
-    found (pressure sensor offset/gain, position sensor lag, mains hum) under their own names."""
-    pars = rep["parameters"]
-    values = dict(pars["plant"])
-    comments = {}
-    for k, d in rep.get("calibration", {}).items():
-        lo, hi = d["ci95"]
-        comments[k] = f"recalibrated (nominal {d['nominal']:.6g}, 95 % {_fmt(lo)} .. {_fmt(hi)})"
-    for k, v in pars.get("recalibrated_with_effect", {}).items():
-        comments[k] = f"recalibrated with the named effect (nominal {rep['calibration'][k]['nominal']:.6g})"
-    v = rep["verdict"]
-    for k in pars.get("effect_parameters", []):
-        comments[k] = f"effect {v['effect']} (named by the diagnosis)"
-    for k, x in pars.get("sensor", {}).items():
-        values[k] = x
-        comments[k] = "sensor artefact (not a plant parameter): correct the measurement with it"
-    header = (f"Parameters from hydraulic-diagnose {source}\nverdict: {v['effect']}: {v['statement'][:300]}\n"
-              "Load after the base configuration: --params-file config/hydraulic_ros.yaml --params-file THIS")
-    return values, comments, header
-
-
-def write_parameters(path: str, rep: dict, source: str = "") -> None:
-    """The diagnosis' parameter file (ROS parameter-file layout, floats YAML reads as floats)."""
-    from ..model.parameters import write_parameter_file
-
-    values, comments, header = parameter_file_contents(rep, source)
-    write_parameter_file(path, values, comments=comments, header=header)
-
-
-def plot_time(out_dir, rep, plot):
-    """residuals.png: validation-span residual of each balance, baseline and verdict model, with
-    50 ms block means; heldout.png: measured against predicted (baseline, verdict model)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    dg, base, imp = plot["dg"], plot["base"], plot["improved"]
-    m = dg.model
-    sp = m.spans["val"]
-    t = m.rec.t
-    units = {"x_v": "V", "p1": "Pa", "p2": "Pa", "force": "N"}
-    fig, axs = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
-    for ax, c in zip(axs, CHANNELS):
-        for lab, res, col in (("baseline (recalibrated)", base["res"][c], "C0"), ("verdict model", imp["res"][c], "C2")):
-            r = np.asarray(res)
-            if r.ndim == 2:
-                tt = t[m._window_index(sp.windows)]
-            else:
-                tt = t[sp.start:sp.stop]
-            ax.plot(tt.ravel(), r.ravel(), ",", color=col, alpha=0.4)
-            rb = np.convolve(np.nan_to_num(r.ravel()), np.ones(50) / 50, mode="same")
-            ax.plot(tt.ravel(), rb, lw=1.0, color=col, label=lab)
-        for mm in rep["mismatch"]:
-            if mm["channel"] == c:
-                ax.axvspan(mm["t_start"], mm["t_end"], color="C3", alpha=0.15)
-        ax.set_ylabel(f"{c} residual [{units[c]}]")
-    axs[0].legend(loc="upper right")
-    axs[-1].set_xlabel("t [s] (validation span)")
-    fig.suptitle(f"balance residuals; verdict {rep['verdict']['effect']}")
-    fig.savefig(os.path.join(out_dir, "residuals.png"), dpi=80)
-    plt.close(fig)
-    fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    sl = slice(sp.start, sp.stop)
-    axs[0].plot(t[sl], m.x_v[sl], color="k", lw=0.5, label="measured")
-    axs[0].plot(t[sl], m.x_v[sl] - base["res"]["x_v"], color="C0", lw=0.8, label="valve model")
-    axs[0].set_ylabel("x_v [V]")
-    tt = t[m._window_index(sp.windows)]
-    for ax, c in zip(axs[1:], ("p1", "p2")):
-        meas = m.p[c][m._window_index(sp.windows)]
-        for w in range(tt.shape[0]):
-            ax.plot(tt[w], meas[w], color="k", lw=0.4, label="measured" if w == 0 else None)
-            ax.plot(tt[w], meas[w] - base["res"][c][w], color="C0", lw=0.8, label="baseline" if w == 0 else None)
-            ax.plot(tt[w], meas[w] - imp["res"][c][w], color="C2", lw=0.8, ls="--", label="verdict" if w == 0 else None)
-        ax.set_ylabel(f"{c} [Pa]")
-    axs[0].legend(loc="upper right")
-    axs[1].legend(loc="upper right")
-    axs[-1].set_xlabel("t [s] (held-out)")
-    fig.savefig(os.path.join(out_dir, "heldout.png"), dpi=80)
-    plt.close(fig)
+    if plots:
+        files += result.plot(out_dir)
+    return files

@@ -26,9 +26,10 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .effects.supply_pressure_ripple import A_MAX, F_MAX, F_MIN
-from .fitting import channel_statistics
-from .residuals import white_noise_std
-from .verdict import EXPLAINED_RATIO, SIGNIFICANT_GAIN
+from .noise import white_noise_std
+from .result import NamedEffect, Verdict
+from .statistics import channel_statistics
+from .thresholds import EXPLAINED_RATIO, SIGNIFICANT_GAIN
 
 PEAKS = 10  # periodogram peaks refined as ripple candidates
 MAINS = (50.0, 60.0)  # Hz: a line here is mains hum on the sensor, never taken for a pump ripple
@@ -185,15 +186,15 @@ def analyse_supply(rec, params, n_fit: int, hum_frequency: float | None) -> dict
             "named": good[0] if good else None}
 
 
-def supply_verdict(supply: dict) -> dict:
-    """The verdict dict of a supply effect named from the measured ``p_s``."""
+def supply_verdict(supply: dict) -> Verdict:
+    """The verdict of a supply effect named from the measured ``p_s`` (``supply["named"]``)."""
     c = supply["named"]
     parts = ", ".join(f"{k} = {v:.4g}" for k, v in c["params"].items())
-    return {"effect": c["effect"], "params": dict(c["params"]), "channel": "p_s",
-            "statement": (f"{c['effect']} measured on the recorded supply pressure p_s: {parts}; held-out chi-square "
-                          f"gain {c['heldout_chi2_gain']:.0f} on p_s, block ratio {supply['baseline_block_ratio']:.2f} -> "
-                          f"{c['block_ratio_after']:.2f} (white at p_s's noise, {supply['noise_pa']:.3g} Pa)"),
-            "separating_test": "none needed: p_s is measured",
-            "evidence": {"heldout_chi2_gain": c["heldout_chi2_gain"],
-                         "block_ratio_before": {"p_s": supply["baseline_block_ratio"]},
-                         "block_ratio_after": {"p_s": c["block_ratio_after"]}}}
+    st = (f"{c['effect']} measured on the recorded supply pressure p_s: {parts}; held-out chi-square "
+          f"gain {c['heldout_chi2_gain']:.0f} on p_s, block ratio {supply['baseline_block_ratio']:.2f} -> "
+          f"{c['block_ratio_after']:.2f} (white at p_s's noise, {supply['noise_pa']:.3g} Pa)")
+    return Verdict(c["effect"], dict(c["params"]), st, channel="p_s", separating_test="none needed: p_s is measured",
+                   evidence={"heldout_chi2_gain": c["heldout_chi2_gain"],
+                             "block_ratio_before": {"p_s": supply["baseline_block_ratio"]},
+                             "block_ratio_after": {"p_s": c["block_ratio_after"]}},
+                   effects=[NamedEffect(c["effect"], dict(c["params"]), st, c["heldout_chi2_gain"])])

@@ -1,30 +1,30 @@
 """The verdict: what the held-out evidence allows to be said, and nothing more.
 
-Evidence per candidate (all on the validation span, which no fit used):
+Evidence per candidate (:class:`~.result.Candidate`; all on the validation span, which no fit used):
 
 - ``heldout_chi2_gain``: how much the candidate, fitted on the fit span with the calibration of
-  its balances, lowers the noise-normalised sum of squares of the balance residuals (valve, both
-  chambers, force) below the recalibrated baseline;
-- per channel the **block ratio**: mean square of 50-sample block means over what white noise
-  at the channel's level gives (1 = white at the noise level; any slow structure raises it),
-  judged with the calibration parameters (only they) re-fitted on the validation span, so that a
-  calibration extrapolated beyond the fit span's speeds or pressures is not taken for physics;
+  its balances, lowers the whitened chi-square sum of the balance residuals (valve, both chambers,
+  force) below the recalibrated baseline; the residuals are whitened by each channel's noise model
+  estimated from the recording (:mod:`.noise`);
+- per channel the **block ratio**: mean square of 50-sample block means over what the channel's
+  noise gives (1 = noise only; any slow structure raises it), judged with the calibration
+  parameters (only they) re-fitted on the validation span, so that a calibration extrapolated
+  beyond the fit span's speeds or pressures is not taken for physics;
 - per channel the largest correlation of the residual's block means with the command's;
 - ``effect_size``: how far the candidate moves the held-out prediction, in block-noise levels.
 
-Decision:
+Decision (thresholds: :mod:`.thresholds`):
 
 1. **none**: no candidate explains anything (below) and there is no evidence of a mismatch: no
    baseline channel keeps structure once recalibrated (block ratio below ``MISMATCH_RATIO``) and
    no significant candidate gains beyond what that recalibration does. The report shows the
    calibration.
-2. A candidate **explains** the mismatch when its gain is significant (``SIGNIFICANT_GAIN``: clean
-   recordings stay below 60, mostly below 25; the weakest real effects here gain about 300), it moves the held-out prediction by at least
-   ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 % sensor gain can be "significant" and still mean
-   nothing), its main parameter is distinguishable from the neutral value (95 % interval), and what
-   it leaves is white noise at the sensors' level, uncorrelated with the command: every channel's
-   block ratio at most ``EXPLAINED_RATIO``, the command correlation of the balances it touches
-   below ``MAX_INPUT_XCORR``.
+2. A candidate **explains** the mismatch when its gain is significant (``SIGNIFICANT_GAIN``), it
+   moves the held-out prediction by at least ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 %
+   sensor gain can be "significant" and still mean nothing), its main parameter is
+   distinguishable from the neutral value (95 % interval), and what it leaves is noise at the
+   sensors' level, uncorrelated with the command: every channel's block ratio at most
+   ``EXPLAINED_RATIO``, the command correlation of the balances it touches below ``MAX_INPUT_XCORR``.
 3. One explaining candidate, clearly ahead of every other that explains (by more than ``TIE`` of
    its gain, or the other is the more elaborate model and no better): it is **named**. Look-alikes
    are compared against each other here, not only against the baseline: an offset against a gain,
@@ -41,135 +41,156 @@ from __future__ import annotations
 
 import numpy as np
 
-MISMATCH_RATIO = 2.5  # block ratio of a baseline channel that is a mismatch even if no candidate gains
-SIGNIFICANT_GAIN = 100.0  # held-out chi-square gain that is not chance (44 clean recordings: at most 59,
-# the weakest real effect of the shared and generator sets about 300)
-EXPLAINED_RATIO = 2.5  # block ratio a channel may keep once an effect explains the recording
-MAX_INPUT_XCORR = 0.3  # residual-command correlation (block means) left by an explanation
-TIE = 0.1  # candidates whose gains differ by less than this share of the best are a tie
-MIN_EFFECT_SIZE = 1.0  # a named effect moves the held-out prediction by at least one block-noise level
-CHANNEL_WORDS = {"x_v": "spool x_v (valve balance)", "p1": "chamber pressure p1 (hydraulic balance)",
-                 "p2": "chamber pressure p2 (hydraulic balance)", "force": "force balance"}
+from .channels import CHANNEL_WORDS, channels_of
+from .result import NamedEffect, Verdict
+from .thresholds import EXPLAINED_RATIO, MAX_INPUT_XCORR, MISMATCH_RATIO, MIN_EFFECT_SIZE, SIGNIFICANT_GAIN, TIE
 
 
-def _ratios(c):
-    """Block ratios of what a candidate leaves: with the calibration re-fitted on the validation span
-    where judged (``structure``), else as predicted."""
-    return {ch: st["block_ratio"] for ch, st in c.get("structure", c["heldout"]).items()}
+def explains(c) -> tuple[bool, str]:
+    """Whether candidate ``c`` explains the mismatch, with the reason when it does not.
 
+    Parameters
+    ----------
+    c : Candidate
+        A fitted, held-out-evaluated candidate.
 
-def explains(c, base_ratios) -> tuple[bool, str]:
-    """Whether candidate row ``c`` explains the mismatch; with the reason when it does not."""
-    if c["heldout_chi2_gain"] < SIGNIFICANT_GAIN:
-        return False, f"held-out gain {c['heldout_chi2_gain']:.0f} is not significant"
-    if c.get("effect_size", np.inf) < MIN_EFFECT_SIZE:
-        return False, (f"it changes the held-out prediction by {c['effect_size']:.2f} block-noise levels only "
+    Returns
+    -------
+    (bool, str)
+        True and ``""``, or False and one line saying which test it failed.
+    """
+    if c.heldout_chi2_gain < SIGNIFICANT_GAIN:
+        return False, f"held-out gain {c.heldout_chi2_gain:.0f} is not significant"
+    if c.effect_size < MIN_EFFECT_SIZE:
+        return False, (f"it changes the held-out prediction by {c.effect_size:.2f} block-noise levels only "
                        "(too small to matter)")
-    main = c["_variant"].params[0]
-    ci = c.get("ci95", {}).get(main.name)
+    main = c.main_parameter
+    ci = c.ci95.get(main.name)
     if ci and ci[0] <= main.neutral <= ci[1]:
         return False, f"its {main.name} is not distinguishable from {main.neutral:g} (95 % {ci[0]:.3g} .. {ci[1]:.3g})"
-    from .model import SUBSYSTEM_CHANNELS
-    touched = {ch for s in c["subsystems"] for ch in SUBSYSTEM_CHANNELS[s]}
-    for ch, r in _ratios(c).items():
+    touched = set(channels_of(c.subsystems))
+    for ch, st in c.judged_stats.items():
+        r = st["block_ratio"]
         if np.isfinite(r) and r > EXPLAINED_RATIO:
             return False, f"leaves structure in {ch} (block ratio {r:.2f})"
-        xc = c.get("structure", c["heldout"])[ch].get("xcorr_u", 0.0)
+        xc = st.get("xcorr_u", 0.0)
         if ch in touched and xc > MAX_INPUT_XCORR:
             return False, f"leaves a residual in {ch} correlated with the command ({xc:.2f})"
     return True, ""
 
 
-def _statement_params(c) -> str:
+def statement_params(c) -> str:
+    """A candidate's parameters in words, with their 95 % intervals."""
     parts = []
-    for k, v in c["params"].items():
-        if isinstance(v, str):
-            parts.append(f"{k} {v}")
-        elif isinstance(v, int):
+    for k, v in c.params.items():
+        if isinstance(v, (str, int)):
             parts.append(f"{k} {v}")
         else:
-            ci = c.get("ci95", {}).get(k)
+            ci = c.ci95.get(k)
             parts.append(f"{k} = {v:.4g}" + (f" (95 % {ci[0]:.3g} .. {ci[1]:.3g})" if ci else ""))
     return ", ".join(parts)
 
 
 def _main_channel(c, base_ratios):
     best, gain = None, -np.inf
-    for ch, r in _ratios(c).items():
+    for ch, r in c.block_ratios.items():
         g = base_ratios[ch] - r
         if g > gain:
             best, gain = ch, g
     return best
 
 
-def judge(dg, base, cands):
-    """(verdict dict, chosen candidate row or None) from the baseline and candidate rows."""
-    base_ratios = {ch: st["block_ratio"] for ch, st in base.get("structure", base["stats"]).items()}
+def baseline_ratios(base: dict) -> dict:
+    """Per-channel block ratio of the baseline as the verdict judges it (with the validation-span
+    recalibration where it was done)."""
+    return {ch: st["block_ratio"] for ch, st in base.get("structure", base["stats"]).items()}
+
+
+def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
+    """The verdict from the baseline and the candidates (module docstring).
+
+    Parameters
+    ----------
+    base : dict
+        The baseline's held-out evaluation (``stats``; ``structure`` where judged).
+    cands : list of Candidate
+        Every form tried; ``explains`` and ``why_not`` are set on each.
+    where : list of dict
+        The baseline's mismatch windows (:func:`.mismatch.mismatch_windows`), said by an
+        ``unexplained`` verdict.
+
+    Returns
+    -------
+    (Verdict, Candidate or None)
+        The verdict and the named candidate (None unless one effect is named).
+    """
+    base_ratios = baseline_ratios(base)
     flagged = {ch: r for ch, r in base_ratios.items() if np.isfinite(r) and r > MISMATCH_RATIO}
-    ranked = sorted(cands, key=lambda c: -c["heldout_chi2_gain"])
-    significant = [c for c in ranked if c["heldout_chi2_gain"] >= SIGNIFICANT_GAIN]
+    ranked = sorted(cands, key=lambda c: -c.heldout_chi2_gain)
+    significant = [c for c in ranked if c.heldout_chi2_gain >= SIGNIFICANT_GAIN]
     # evidence of a mismatch beyond noise and recalibration: structure the validation-span
     # recalibration leaves, or a significant candidate that also gains beyond that recalibration
-    evidence = [c for c in significant if c.get("recalibrated_chi2_gain", -np.inf) >= SIGNIFICANT_GAIN]
+    evidence = [c for c in significant if (c.recalibrated_chi2_gain if c.recalibrated_chi2_gain is not None
+                                           else -np.inf) >= SIGNIFICANT_GAIN]
     for c in ranked:
-        c["explains"], c["why_not"] = explains(c, base_ratios)
-    if not flagged and not evidence and not any(c["explains"] for c in ranked):
+        c.explains, c.why_not = explains(c)
+    if not flagged and not evidence and not any(c.explains for c in ranked):
         st = ("no mismatch beyond noise once the modelled parameters are recalibrated: every balance residual is "
-              "white at the sensors' noise level on held-out data (block ratios "
+              "at the sensors' noise level on held-out data (block ratios "
               + ", ".join(f"{ch} {r:.2f}" for ch, r in base_ratios.items()) + ")")
         if ranked:
             b = ranked[0]
-            st += (f"; no catalogue effect explains anything beyond that (best candidate {b['effect']}, held-out "
-                   f"gain {b['heldout_chi2_gain']:.0f}: {b['why_not'] or 'not significant'})")
-        return {"effect": "none", "params": {}, "statement": st}, None
-    good = [c for c in ranked if c["explains"]]
+            st += (f"; no catalogue effect explains anything beyond that (best candidate {b.effect}, held-out "
+                   f"gain {b.heldout_chi2_gain:.0f}: {b.why_not or 'not significant'})")
+        return Verdict("none", {}, st), None
+    good = [c for c in ranked if c.explains]
     # one row per effect: its best form (a second form of the same effect is no rival); a more
     # elaborate form (higher rank) only when it beats the simpler ones by more than the tie margin
     rivals = []
-    for name in dict.fromkeys(c["effect"] for c in good):
-        forms = [c for c in good if c["effect"] == name]
+    for name in dict.fromkeys(c.effect for c in good):
+        forms = [c for c in good if c.effect == name]
         best = forms[0]
-        pick = min((c for c in forms if c["heldout_chi2_gain"] >= (1.0 - TIE) * best["heldout_chi2_gain"]),
-                   key=lambda c: (c["_variant"].rank, -c["heldout_chi2_gain"]))
-        others = [c for c in forms if c is not pick and c["heldout_chi2_gain"] >= (1.0 - TIE) * best["heldout_chi2_gain"]]
-        pick["_close_forms"] = others
+        close = [c for c in forms if c.heldout_chi2_gain >= (1.0 - TIE) * best.heldout_chi2_gain]
+        pick = min(close, key=lambda c: (c.variant.rank, -c.heldout_chi2_gain))
+        pick.close_forms = [c for c in close if c is not pick]
         rivals.append(pick)
-    rivals.sort(key=lambda c: -c["heldout_chi2_gain"])
+    rivals.sort(key=lambda c: -c.heldout_chi2_gain)
     if rivals:
         top = rivals[0]
         # a rival within the tie margin, unless it is the more elaborate model and no better (parsimony)
-        ties = [c for c in rivals[1:] if c["heldout_chi2_gain"] >= (1.0 - TIE) * top["heldout_chi2_gain"]
-                and len(c["_variant"].params) <= len(top["_variant"].params)]
+        ties = [c for c in rivals[1:] if c.heldout_chi2_gain >= (1.0 - TIE) * top.heldout_chi2_gain
+                and len(c.variant.params) <= len(top.variant.params)]
         ch = _main_channel(top, base_ratios)
-        what = (f"{top['effect']}" + (f" ({top['form']})" if top["form"] else "") + f": {_statement_params(top)}; "
-                f"held-out chi-square gain {top['heldout_chi2_gain']:.0f}, {CHANNEL_WORDS[ch]} block ratio "
-                f"{base_ratios[ch]:.2f} -> {_ratios(top)[ch]:.2f}, every balance white at the noise level after it")
-        v = {"effect": top["effect"], "params": top["params"], "statement": what, "channel": ch,
-             "separating_test": top["separating_test"],
-             "evidence": {"heldout_chi2_gain": top["heldout_chi2_gain"], "block_ratio_before": base_ratios,
-                          "block_ratio_after": _ratios(top)}}
-        if top.get("_close_forms"):
-            v["statement"] += ("; the recording does not separate its forms: " + "; ".join(
-                f"{c['form']} ({_statement_params(c)}, gain {c['heldout_chi2_gain']:.0f})" for c in top["_close_forms"]))
-            v["other_forms"] = [{"form": c["form"], "params": c["params"]} for c in top["_close_forms"]]
+        what = (f"{top.effect}" + (f" ({top.form})" if top.form else "") + f": {statement_params(top)}; "
+                f"held-out chi-square gain {top.heldout_chi2_gain:.0f}, {CHANNEL_WORDS[ch]} block ratio "
+                f"{base_ratios[ch]:.2f} -> {top.block_ratios[ch]:.2f}, every balance at the noise level after it")
         if not ties:
-            lookalikes = list({c["effect"]: c for c in reversed(ranked) if c["effect"] in top["lookalikes"]}.values())
-            lookalikes.sort(key=lambda c: -c["heldout_chi2_gain"])
+            v = Verdict(top.effect, top.params, what, channel=ch, separating_test=top.separating_test,
+                        evidence={"heldout_chi2_gain": top.heldout_chi2_gain, "block_ratio_before": base_ratios,
+                                  "block_ratio_after": top.block_ratios})
+            if top.close_forms:
+                v.statement += ("; the recording does not separate its forms: " + "; ".join(
+                    f"{c.form} ({statement_params(c)}, gain {c.heldout_chi2_gain:.0f})" for c in top.close_forms))
+                v.other_forms = [{"form": c.form, "params": c.params} for c in top.close_forms]
+            lookalikes = list({c.effect: c for c in reversed(ranked) if c.effect in top.lookalikes}.values())
+            lookalikes.sort(key=lambda c: -c.heldout_chi2_gain)
             if lookalikes:
-                v["statement"] += "; look-alikes ruled out: " + "; ".join(
-                    f"{c['effect']} ({c['why_not'] or 'gain %.0f' % c['heldout_chi2_gain']})" for c in lookalikes[:3])
+                v.statement += "; look-alikes ruled out: " + "; ".join(
+                    f"{c.effect} ({c.why_not or 'gain %.0f' % c.heldout_chi2_gain})" for c in lookalikes[:3])
+            v.effects = [NamedEffect(top.effect, top.params, what, top.heldout_chi2_gain, candidate=top)]
+            v.chosen = [top]
             return v, top
-        group = sorted([top] + ties, key=lambda c: (c["kind"] != "sensor", -c["heldout_chi2_gain"]))
-        names = [c["effect"] for c in group]
-        v = {"effect": "ambiguous", "between": names, "leading": top["effect"], "params": top["params"],
-             "channel": ch, "separating_test": top["separating_test"],
-             "statement": (f"ambiguous between {' and '.join(names)}: each removes the mismatch on held-out data "
-                           f"(chi-square gains " + ", ".join(f"{c['heldout_chi2_gain']:.0f}" for c in group)
-                           + f"); leading: {what}. Separating test: {top['separating_test']}"),
-             "evidence": {"heldout_chi2_gain": {c["effect"]: c["heldout_chi2_gain"] for c in group}}}
+        group = sorted([top] + ties, key=lambda c: (c.kind != "sensor", -c.heldout_chi2_gain))
+        names = [c.effect for c in group]
+        v = Verdict("ambiguous", top.params,
+                    (f"ambiguous between {' and '.join(names)}: each removes the mismatch on held-out data "
+                     f"(chi-square gains " + ", ".join(f"{c.heldout_chi2_gain:.0f}" for c in group)
+                     + f"); leading: {what}. Separating test: {top.separating_test}"),
+                    channel=ch, separating_test=top.separating_test,
+                    evidence={"heldout_chi2_gain": {c.effect: c.heldout_chi2_gain for c in group}},
+                    between=names, leading=top.effect)
         return v, None
     # a mismatch nothing explains: where, and what came closest
-    where = _where(dg, base)
     closest = significant[0] if significant else (ranked[0] if ranked else None)
     st = "the model misses the recording"
     if where:
@@ -180,13 +201,7 @@ def judge(dg, base, cands):
         ch = max(flagged, key=flagged.get)
         st += f", most in the {CHANNEL_WORDS[ch]} (block ratio {flagged[ch]:.2f} over the validation span)"
     st += ", and no catalogue effect removes it on held-out data"
-    if closest is not None and closest["heldout_chi2_gain"] > 0:
-        st += (f"; closest: {closest['effect']} ({_statement_params(closest)}, held-out gain "
-               f"{closest['heldout_chi2_gain']:.0f}, but {closest['why_not'] or 'it is not significant'})")
-    return {"effect": "unexplained", "params": {}, "statement": st, "where": where[:3],
-            "closest": closest["effect"] if closest is not None else None}, None
-
-
-def _where(dg, base):
-    from .engine import mismatch_windows
-    return mismatch_windows(dg, base)
+    if closest is not None and closest.heldout_chi2_gain > 0:
+        st += (f"; closest: {closest.effect} ({statement_params(closest)}, held-out gain "
+               f"{closest.heldout_chi2_gain:.0f}, but {closest.why_not or 'it is not significant'})")
+    return Verdict("unexplained", {}, st, where=where[:3], closest=closest.effect if closest is not None else None), None

@@ -23,6 +23,7 @@ from typing import Mapping
 import numpy as np
 
 from ..exceptions import ParameterError  # noqa: F401 - re-exported
+from .passivity import check_passivity
 
 
 @dataclass(frozen=True)
@@ -194,8 +195,6 @@ class PlantParameters:
                 raise ParameterError(f"unknown parameter '{extra[0]}' in {source or 'parameters'}; known: {', '.join(PARAMETER_NAMES)}")
         p = cls(vals)
         p._check_geometry(source)
-        from .passivity import check_passivity  # noqa: PLC0415 - passivity imports this module
-
         check_passivity(p)  # LuGre passivity bound: one log line, never a refusal
         return p
 

@@ -23,7 +23,7 @@ can release energy, which drives violent stick-slip.
 
 :func:`check_passivity` (called by parameter validation) logs one warning line on the logger
 ``hydraulic_ros.model.passivity`` (silent unless the application configures logging, so that
-command-line tools keep their one-line errors). :func:`friction_power` is the dissipation rate
+command-line tools keep their one-line errors). :func:`~hydraulic_ros.model.plant.friction_power` is the dissipation rate
 above; the integrator accumulates it (``integrator.friction_dissipation``): a run in which it goes
 negative has seen the friction release energy.
 """
@@ -31,11 +31,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-
-from numba import njit
-
-from .parameters import IDX_S0
-from .plant import VP, XP, Z, friction_force
 
 LOG = logging.getLogger(__name__)
 LOG.addHandler(logging.NullHandler())
@@ -86,13 +81,3 @@ def check_passivity(params) -> PassivityCheck:
             _warned.add(key)
             LOG.warning("%s", c.message())
     return c
-
-
-@njit(cache=True, error_model="numpy")
-def friction_power(t, y, P):
-    """Dissipation rate of the friction, F_f v - d/dt(sigma0 z^2/2) [W], at state y (>= 0 for all
-    motions only inside the passivity bound)."""
-    v = y[VP]
-    z = y[Z]
-    ff, zd, _ = friction_force(v, z, y[XP], t, P)
-    return ff * v - P[IDX_S0] * z * zd

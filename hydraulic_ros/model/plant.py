@@ -201,6 +201,16 @@ def friction_force(vp, z, xp, t, P):
 
 
 @njit(cache=True, error_model="numpy")
+def friction_power(t, y, P):
+    """Dissipation rate of the friction, F_f v - d/dt(sigma0 z^2/2) [W], at state y (>= 0 for all
+    motions only inside the passivity bound)."""
+    v = y[VP]
+    z = y[Z]
+    ff, zd, _ = friction_force(v, z, y[XP], t, P)
+    return ff * v - P[IDX_S0] * z * zd
+
+
+@njit(cache=True, error_model="numpy")
 def plant_rhs(t, y, u, P, dydt):
     """dy/dt of the reference plant for valve command ``u`` [V] (written into ``dydt``)."""
     tau = P[IDX_TAU]

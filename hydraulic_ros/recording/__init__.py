@@ -5,7 +5,8 @@ graph's topics into a validated :class:`Recording`; ``read_bode(path)`` reads a
 frequency-response CSV; the thesis' tables A.1/A.2 are at ``thesis_table_path``.
 """
 from .csv_io import (ALL_COLUMNS, OPTIONAL_COLUMNS, REQUIRED_COLUMNS, Recording, RecordingError,
-                     read_recording, regularise_sampling, validate_recording, write_recording_csv)
+                     regularise_sampling, validate_recording, write_recording_csv)
+from .reader import read_recording
 from .bode import BodeData, read_bode, read_thesis_table, thesis_table_path
 from .units import position_unit_problem, pressure_unit_problem, voltage_unit_problem
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import difflib
 import gzip
-import logging
 import math
 import zlib
 import os
@@ -106,38 +105,6 @@ class Recording:
 
 
 # ----------------------------------------------------------------------------- reading
-
-def read_recording(path, min_duration_s: float = 0.0, *, stroke: float = units.DEFAULT_STROKE,
-                   check_sampling: bool = True, check_units: bool = True, regularise: bool = False,
-                   max_gap: int = MAX_INTERPOLATED_GAP) -> Recording:
-    """Read and validate a recording: a CSV file or a rosbag2 directory.
-
-    A directory (or a ``metadata.yaml`` inside one) is read as a rosbag2 of the
-    node graph's topics (:func:`hydraulic_ros.recording.rosbag_io.read_rosbag`).
-    With ``regularise`` the samples are put on a uniform grid first
-    (:func:`regularise_sampling`: timestamp jitter, up to ``max_gap`` lost samples in a
-    row interpolated, the longest piece between longer gaps kept; what was done is in
-    ``Recording.sampling`` and ``Recording.warnings``).
-    Raises :class:`RecordingError` (one line) on any problem.
-    """
-    path = os.fspath(path)
-    if os.path.isdir(path) or os.path.basename(path) == "metadata.yaml":
-        from .rosbag_io import read_rosbag
-
-        bag = os.path.dirname(path) if os.path.basename(path) == "metadata.yaml" else path
-        rec = read_rosbag(bag, min_duration_s=0.0 if regularise else min_duration_s, stroke=stroke,
-                          check_sampling=check_sampling and not regularise, check_units=check_units)
-    else:
-        rec = _parse_csv(path)
-        validate_recording(rec, 0.0 if regularise else min_duration_s, stroke=stroke,
-                           check_sampling=check_sampling and not regularise, check_units=check_units)
-    if regularise:
-        rec = regularise_sampling(rec, max_gap=max_gap)
-        validate_recording(rec, min_duration_s, stroke=stroke, check_sampling=check_sampling, check_units=False)
-    for w in rec.warnings:  # one line each on stderr in the commands (cli.common.show_warnings)
-        logging.getLogger("hydraulic_ros.recording").warning("%s", w)
-    return rec
-
 
 def regularise_sampling(rec: Recording, max_gap: int = MAX_INTERPOLATED_GAP, dt: float | None = None) -> Recording:
     """The recording on a uniform time grid (a live graph's stamps jitter and it loses samples).
@@ -349,7 +316,7 @@ def parse_table(path: str, required, optional=(), what: str = "recording",
     return data, header_line
 
 
-def _parse_csv(path: str) -> Recording:
+def parse_recording_csv(path: str) -> Recording:
     warnings: list[str] = []
     data, header_line = parse_table(path, REQUIRED_COLUMNS, OPTIONAL_COLUMNS, warnings=warnings)
     rec = Recording(**data, source=path, warnings=warnings)

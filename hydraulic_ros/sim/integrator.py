@@ -46,8 +46,7 @@ from numba import njit
 
 from ..exceptions import IntegrationError
 from ..model.parameters import IDX_L
-from ..model.passivity import friction_power
-from ..model.plant import N_STATE, STATE_NAMES, VP, XP, plant_jacobian, plant_rhs
+from ..model.plant import N_STATE, STATE_NAMES, VP, XP, friction_power, plant_jacobian, plant_rhs
 
 @njit(cache=True, error_model="numpy")
 def structured_factor(M, W):
@@ -137,7 +136,7 @@ WS_ENERGY = 27  # friction energy account (WE_* slots)
 WS_ROWS = 28
 WC_RTOL, WC_H, WC_T_FAIL, WC_REASON, WC_H_FAIL, WC_STEPS, WC_REJECTED = range(7)
 # energy the friction has dissipated since the start [J] (trapezoid over accepted substeps of
-# model.passivity.friction_power), its running minimum, the last rate [W] and whether it is set
+# model.plant.friction_power), its running minimum, the last rate [W] and whether it is set
 WE_DISSIPATED, WE_MIN, WE_RATE, WE_RATE_SET = range(4)
 # failure codes returned by advance (and kept in WC_REASON)
 FAIL_ERROR_TEST, FAIL_NONFINITE, FAIL_BUDGET = -1, -2, -3

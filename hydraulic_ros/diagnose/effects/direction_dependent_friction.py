@@ -14,4 +14,6 @@ EFFECT = Effect(
     signature="friction force moving down differs from moving up at the same speed; a constant load does not flip",
     separating_test="constant-speed strokes up and down: friction from A1 p1 - A2 p2 - m g in each direction",
     meaning="friction moving down over friction moving up",
-    lookalikes=("payload_mass", "pressure_sensor_offset"))
+    lookalikes=("payload_mass", "pressure_sensor_offset"),
+    example=1.4, example_source="shared recording c2: friction moving down 1.4 times up",
+    compensation="a direction-dependent friction level in the estimator", compensating_parameters=("friction_direction_ratio",))

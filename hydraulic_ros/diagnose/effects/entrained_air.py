@@ -9,4 +9,6 @@ EFFECT = Effect(
     variants=single("air_fraction", "plant:air_fraction", "", 0.0, 1.0, 0.01, (0.01, 0.03, 0.1, 0.3)),
     signature="pressure transients softer than the model at low chamber pressure, stiffer at high pressure",
     separating_test="pressure step response at two pre-charge levels: air makes the low-pressure one slower",
-    meaning="effective bulk modulus falls at low pressure", lookalikes=())
+    meaning="effective bulk modulus falls at low pressure", lookalikes=(),
+    example=0.1, example_source="generator proof: air fraction 0.1",
+    not_compensated="entrained air is not compensated")

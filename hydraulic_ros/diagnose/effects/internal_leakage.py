@@ -10,6 +10,13 @@ generator (laminar 3e-12, turbulent 1e-9)."""
 from ..fitting import Param
 from .base import Effect, Variant
 
+
+def _inject(value, base):
+    """``c`` (laminar, m^3/(s Pa)) or ``("laminar" | "turbulent", c)``."""
+    form, c = value if isinstance(value, tuple) else ("laminar", value)
+    return {"leakage_coefficient" if form == "laminar" else "leakage_turbulent_coefficient": float(c)}
+
+
 EFFECT = Effect(
     name="internal_leakage", kind="plant", subsystems=("hydraulic",),
     variants=(
@@ -22,4 +29,7 @@ EFFECT = Effect(
     signature="chamber pressures converge (p1 - p2 shrinks) and the piston creeps while the spool is closed",
     separating_test=("hold the spool closed with the piston blocked: p1 - p2 decays (exponentially for a laminar "
                      "leak, faster at large p1 - p2 for a turbulent one)"),
-    meaning="leak across the piston", lookalikes=("valve_null_bias", "valve_deadband", "payload_mass"))
+    meaning="leak across the piston", lookalikes=("valve_null_bias", "valve_deadband", "payload_mass"),
+    example=1.5e-12, example_source="shared recording a3: laminar 1.5e-12 m^3/(s Pa)", injection=_inject,
+    compensation="the leak flow's pressure-rate term in f_hat",
+    compensating_parameters=("leakage_coefficient", "leakage_turbulent_coefficient"))

@@ -12,4 +12,6 @@ EFFECT = Effect(
     separating_test=("vent both chambers to tank with the piston on its bottom stop: a payload leaves both sensors "
                      "at 0 Pa, an offset sensor reads its offset; move to another height: a spring's force changes, "
                      "a mass's does not"),
-    meaning="unmodelled moving mass", lookalikes=("pressure_sensor_offset", "load_spring", "pressure_sensor_gain"))
+    meaning="unmodelled moving mass", lookalikes=("pressure_sensor_offset", "load_spring", "pressure_sensor_gain"),
+    example=3.0, example_source="shared recording b7: 3 kg on the rod",
+    compensation="the moving mass m in the law and the estimator", compensating_parameters=("mass",))

@@ -12,10 +12,20 @@ def _variant(ch):
                    report=(("channel", ch),))
 
 
+def _inject(value, base):
+    """``(channel, gain)`` -> that sensor's gain."""
+    ch, v = value
+    return {f"pressure_sensor_gain_{ch}": float(v)}
+
+
 EFFECT = Effect(
     name="pressure_sensor_gain", kind="sensor", subsystems=("hydraulic", "force"),
     variants=(_variant("p1"), _variant("p2")),
     signature="a force-balance error proportional to one chamber's pressure; that chamber's pressure swings scaled",
     separating_test=("apply two known pressures (dead-weight tester, or supply and tank): a gain error grows with "
                      "the pressure, an offset does not"),
-    meaning="measured over true pressure", lookalikes=("pressure_sensor_offset", "payload_mass"))
+    meaning="measured over true pressure", lookalikes=("pressure_sensor_offset", "payload_mass"),
+    example=("p1", 0.96), example_source="shared recording c5: p1 sensor gain 0.96",
+    injection=_inject,
+    compensation="the gain is undone on every pressure sample before the estimator and the law",
+    compensating_parameters=("pressure_sensor_gain_p1", "pressure_sensor_gain_p2"))

@@ -13,6 +13,12 @@ def _variant(ch):
                    report=(("channel", ch),))
 
 
+def _inject(value, base):
+    """``(channel, offset [Pa])`` -> that sensor's offset."""
+    ch, v = value
+    return {f"pressure_sensor_offset_{ch}": float(v)}
+
+
 EFFECT = Effect(
     name="pressure_sensor_offset", kind="sensor", subsystems=("hydraulic", "force"),
     variants=(_variant("p1"), _variant("p2")),
@@ -20,4 +26,8 @@ EFFECT = Effect(
                "at rest and while moving"),
     separating_test=("vent both chambers to tank (p = 0 gauge): an offset sensor reads its offset, a gain error "
                      "reads 0 Pa; a payload reads 0 Pa too"),
-    meaning="measured minus true pressure", lookalikes=("pressure_sensor_gain", "payload_mass", "load_spring"))
+    meaning="measured minus true pressure", lookalikes=("pressure_sensor_gain", "payload_mass", "load_spring"),
+    example=("p1", -15000.0), example_source="shared recording b3: p1 sensor -15 kPa",
+    injection=_inject,
+    compensation="the offset is undone on every pressure sample before the estimator and the law",
+    compensating_parameters=("pressure_sensor_offset_p1", "pressure_sensor_offset_p2"))

@@ -18,9 +18,17 @@ def _variant(order):
                    fixed=(("art:position_lag_order", order),), report=(("order", order),), rank=order - 1)
 
 
+def _inject(value, base):
+    """``tau`` [s] (first order) or ``(tau, order)``."""
+    tau, order = value if isinstance(value, tuple) else (value, 1)
+    return {"position_sensor_lag": float(tau), "position_sensor_lag_order": int(order)}
+
+
 EFFECT = Effect(
     name="sensor_lag", kind="sensor", subsystems=("hydraulic", "force"), fit_subsystems=("hydraulic",),
     variants=(_variant(1), _variant(2)),
     signature="pressures lead the measured position by tau in every burst; pressures themselves unaffected",
     separating_test="move at constant velocity: a lag shifts x_p by tau*v without changing the pressures",
-    meaning="lag in the position signal", lookalikes=("valve_transport_delay",))
+    meaning="lag in the position signal", lookalikes=("valve_transport_delay",),
+    example=4e-3, example_source="shared recording b2: first-order LVDT lag 4 ms", injection=_inject,
+    not_compensated="the LVDT lag is not compensated (the observer would need the lag's inverse)")

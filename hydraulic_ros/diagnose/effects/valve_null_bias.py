@@ -13,4 +13,6 @@ EFFECT = Effect(
     signature="with the spool at 0 V the chambers fill and drain as if it were at -bias; the piston holds with x_v = bias",
     separating_test=("piston blocked, spool stepped to small +-values: the pressure rates vanish at x_v = bias, "
                      "not at 0 V; a leak instead makes p1 - p2 decay whatever the spool"),
-    meaning="spool null offset", lookalikes=("internal_leakage", "valve_deadband"))
+    meaning="spool null offset", lookalikes=("internal_leakage", "valve_deadband"),
+    example=0.12, example_source="shared recording c1: null at +0.12 V",
+    compensation="a command offset u + bias before the saturation", compensating_parameters=("valve_null_bias",))
