@@ -5,10 +5,10 @@ plant-model equations, RK4 at 10 us, its own controller and rig-like sensors: no
 
 A verdict is right when it names ``effect`` or one of ``accept`` (``ambiguous:X``: an ambiguous verdict
 naming X; ``ambiguous:*``: any ambiguous verdict). Where the truth gives a main parameter (``param``,
-``value``) it must be within 30 % (and ``channel`` must match); where it gives ``where_m`` (a friction
-change confined to part of the stroke) the reported ``position_m`` must be within 30 % of the
-reported width of it, or 5 mm, whichever is more (the contract: "report where"; the bump is a few cm
-wide). The recordings are iterated as found (the team holds more cases like them).
+``value``) it must be within 2 % on the documented cases (the claim; 30 %, the design page's contract,
+on any case the team adds) and ``channel`` must match; where it gives ``where_m`` (a friction change
+confined to part of the stroke) the reported ``position_m`` must be within 1 mm. The recordings are
+iterated as found (the team holds more cases like them).
 
 All diagnoses run once, in a module fixture: the CLI's entry point (``cli.diagnose.main`` with the
 arguments a user types) in two worker processes (one under pytest-xdist: ``workers.pool_size``), one
@@ -68,13 +68,19 @@ def test_case_list_is_the_shared_set():
     assert len(CASES) >= 22 and len(CLEAN) >= 4, (CASES, CLEAN)
 
 
-# Known miss, kept visible (strict: it fails the suite the day it passes, so the mark goes then):
-# c8's pump ripple leaves nothing above noise in any balance (best candidate gain 1 of the 100 a
-# verdict needs); the diagnosis says none where the truth asks for unexplained, the ripple, or an
-# ambiguous verdict. Why no tool can do better on this recording:
-# test_c8_differs_from_its_clean_twin_by_the_sensor_noise_only below, and the report's
-# detection_limits (a ripple would need 79 kPa at 10 Hz, 395 kPa at 50 Hz to show).
-KNOWN_MISSES = {"c8_supply_ripple": "the ripple is below the noise in every balance: verdict none"}
+# Tolerances at the claims (docs/results/diagnosis.md), measured on this fixed set (no seeds: the
+# recordings are what they are): every named main parameter within 1.16 % of its truth (a3's leak;
+# the rest within 0.8 %), the clean cases' recalibration within 4.4 % (a4's alpha2, 1004 for 1050; the
+# rest within 1.1 %). The margins (2 %, 5 %) leave room for the last digit of a refactoring, not for a
+# regression to a multiple of the claim.
+PARAMETER_TOLERANCE = 0.02
+RECALIBRATION_TOLERANCE = 0.05
+CONTRACT_TOLERANCE = 0.3  # the design page's "right": what a case the team holds back is held to
+DOCUMENTED = {p.name[:-len(".csv.gz")] for p in COPY.glob("*.csv.gz")}  # the cases the claims were measured on
+
+
+def _tolerance(name: str) -> float:
+    return PARAMETER_TOLERANCE if name in DOCUMENTED else CONTRACT_TOLERANCE
 
 
 def test_c8_differs_from_its_clean_twin_by_the_sensor_noise_only():
@@ -100,8 +106,7 @@ def test_c8_differs_from_its_clean_twin_by_the_sensor_noise_only():
         assert np.all(np.abs(rms / level - 1.0) <= 0.1), (ch, rms, level)
 
 
-@pytest.mark.parametrize("name", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[c]))
-                                  if c in KNOWN_MISSES else c for c in CASES])
+@pytest.mark.parametrize("name", CASES)
 def test_verdict_and_main_parameter(reports, name):
     truth = json.loads((FOLDER / f"{name}.truth.json").read_text())
     rep, _, _ = reports[name]
@@ -109,18 +114,19 @@ def test_verdict_and_main_parameter(reports, name):
     assert _accepted(truth, v), (truth, v["effect"], v["statement"])
     if v["effect"] == truth["effect"] and "param" in truth:
         got = v["params"][truth["param"]]
-        assert abs(got - truth["value"]) <= 0.3 * abs(truth["value"]), (truth["param"], got, truth["value"])
+        assert abs(got - truth["value"]) <= _tolerance(name) * abs(truth["value"]), (truth["param"], got, truth["value"])
     if v["effect"] == truth["effect"] and "channel" in truth:
         assert v["params"]["channel"] == truth["channel"], v["params"]
     if v["effect"] == truth["effect"] and "where_m" in truth:
         pos, width = v["params"]["position_m"], v["params"]["width_m"]
-        assert abs(pos - truth["where_m"]) <= max(0.3 * width, 0.005), (pos, width, truth["where_m"])
+        allowed = 1e-3 if name in DOCUMENTED else max(0.3 * width, 0.005)  # c3: measured 0.002 mm
+        assert abs(pos - truth["where_m"]) <= allowed, (pos, width, truth["where_m"])
 
 
 @pytest.mark.parametrize("name", CLEAN)
 def test_clean_recordings_give_none_with_the_calibration_shown(reports, name):
     """No physics missing (an exact model or one whose beta, Cv, alpha0, alpha2, sigma1 are off): verdict
-    none, and the calibration moved each parameter the truth says is off to within 10 % of its true value
+    none, and the calibration moved each parameter the truth says is off to within 5 % of its true value
     (a recalibration, not an effect)."""
     truth = json.loads((FOLDER / f"{name}.truth.json").read_text())
     rep, _, _ = reports[name]
@@ -128,7 +134,8 @@ def test_clean_recordings_give_none_with_the_calibration_shown(reports, name):
     cal = rep["calibration"]
     assert {"beta", "Cv", "alpha0", "alpha2", "sigma1"} <= set(cal)
     for k, true in truth["true_plant_differs_from_defaults"].items():
-        assert abs(cal[k]["fitted"] - true) <= 0.1 * abs(true), (k, cal[k], true)
+        tol = RECALIBRATION_TOLERANCE if name in DOCUMENTED else 0.1
+        assert abs(cal[k]["fitted"] - true) <= tol * abs(true), (k, cal[k], true)
         lo, hi = cal[k]["ci95"]
         assert lo < cal[k]["fitted"] < hi
 
@@ -163,4 +170,4 @@ def test_parameter_file_loads_with_the_recalibration_and_the_named_effect(report
         e = rep["verdict"]["effect"]
         if e in expect:
             key, true = expect[e]
-            assert abs(p[key] - true) <= 0.3 * abs(true), (name, key, p[key])
+            assert abs(p[key] - true) <= _tolerance(name) * abs(true), (name, key, p[key])

@@ -67,7 +67,8 @@ def test_compensation_parameters_are_declared_by_the_controller():
 
 
 def test_every_effect_is_proven_by_a_generator_case():
-    import test_diagnose_generator as gen
+    """Every registered effect has a case in the proof catalogue (hydraulic-bench sweep)."""
+    from hydraulic_ros.diagnose.proofs import CATALOGUE
 
-    proven = {c[0] for c in gen.CASES}
+    proven = {c.effect for c in CATALOGUE}
     assert set(NAMES) <= proven, set(NAMES) - proven

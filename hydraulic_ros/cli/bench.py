@@ -81,8 +81,15 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms"])
-    ap.add_argument("--count", type=int, default=40, help="false-alarms: clean generator recordings (default 40)")
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", "pairs", "sweep", "shared"])
+    ap.add_argument("--set", choices=("catalogue", "extreme", "small"), default="catalogue",
+                    help="sweep: the proof set (hydraulic_ros/diagnose/proofs.py)")
+    ap.add_argument("--seeds", type=int, default=5, help="sweep: seeds per case (default 5)")
+    ap.add_argument("--count", type=int, default=None,
+                    help="false-alarms: clean generator recordings (default 40); pairs: pairs (default all 22)")
+    ap.add_argument("--sensors", choices=("white", "rig"), default=None,
+                    help="false-alarms, pairs: white sensor noise, or a rig's (AR(1) pressure noise with pole 0.95, "
+                         "spikes); default white for false-alarms, rig for pairs")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
     ap.add_argument("--cpu-latency-us", type=int, default=0,
@@ -112,9 +119,29 @@ def main_impl(argv=None) -> int:
     elif args.what == "false-alarms":
         from .bench_diagnose import run_false_alarm_study
 
-        if not 1 <= args.count <= 1000:
-            raise CliError(f"--count must be 1..1000 recordings, got {args.count}")
-        res = run_false_alarm_study(count=args.count, duration=args.duration or 20.0)
+        count = 40 if args.count is None else args.count
+        if not 1 <= count <= 1000:
+            raise CliError(f"--count must be 1..1000 recordings, got {count}")
+        res = run_false_alarm_study(count=count, duration=args.duration or 20.0, sensors=args.sensors or "white")
+    elif args.what == "sweep":
+        from .bench_diagnose import run_sweep
+
+        if not 1 <= args.seeds <= 100:
+            raise CliError(f"--seeds must be 1..100, got {args.seeds}")
+        res = run_sweep(args.set, seeds=args.seeds, duration=args.duration or 20.0, sensors=args.sensors or "white")
+    elif args.what == "shared":
+        from .bench_diagnose import run_shared_study
+
+        try:
+            res = run_shared_study()
+        except FileNotFoundError as exc:
+            raise CliError(str(exc)) from None
+    elif args.what == "pairs":
+        from .bench_diagnose import PAIRS, run_pair_study
+
+        if args.count is not None and not 1 <= args.count <= len(PAIRS):
+            raise CliError(f"--count must be 1..{len(PAIRS)} pairs, got {args.count}")
+        res = run_pair_study(count=args.count, duration=args.duration or 20.0, sensors=args.sensors or "rig")
     else:
         from .bench_diagnose import run_diagnose_benchmark
 

@@ -74,13 +74,31 @@ DEADBAND_SMOOTHING = 0.2  # width of the deadband inverse's linear part, in dead
 
 @dataclass(frozen=True)
 class SlidingModeGains:
-    """Gains of the chapter 6 law. Thesis: lambda1 8, lambda2 32, eps 0.1,
-    eta 1e4 (step) / 5e4 (sine); ``uncertainty_bound`` is F of eq. 6.31 [m/s^3]."""
+    """Gains of the chapter 6 law; the defaults are the project's at 1 kHz (one home: the nodes and
+    the demo take them from here).
+
+    Attributes
+    ----------
+    lambda1 : float
+        Sliding-surface gain of ``e'`` [1/s] (thesis 8).
+    lambda2 : float
+        Sliding-surface gain of ``e`` [1/s^2] (thesis 32).
+    eta : float
+        Reaching gain [m/s^3] (thesis 1e4 for the step, 5e4 for the sine; eq. 6.31).
+    eps : float
+        Boundary-layer thickness of ``sat(s/eps)`` [m/s^2]. The thesis' 0.1 needs ``K/eps Ts < 2``,
+        i.e. ``Ts < 20 us`` at eta 1e4; at 1 kHz the project's default is ten times it, 1.0
+        (docs/design/plant_model.md, "the boundary layer at 1 kHz").
+    switching_law : str
+        ``sat`` (boundary layer, eq. 6.35) or ``sgn`` (eq. 6.24).
+    uncertainty_bound : float
+        F of eq. 6.31 [m/s^3].
+    """
 
     lambda1: float = 8.0
     lambda2: float = 32.0
     eta: float = 1.0e4
-    eps: float = 0.1
+    eps: float = 1.0
     switching_law: str = "sat"
     uncertainty_bound: float = 0.0
 

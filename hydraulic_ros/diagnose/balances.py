@@ -171,28 +171,50 @@ def hydraulic_kernel(P, xv, x, t_start, dt, starts, length, n_sub, p0, out, sens
 
 
 @njit(cache=True, parallel=True)
-def window_residuals(meas, out, sens, gain, offset, weight, prior, res):
+def window_residuals(meas, out, sens, gain, offset, noise, prior, res):
     """Measured minus predicted pressures per window, each window's initial (true) pressures
-    corrected by weighted least squares on the window (linearised with ``sens``; ``prior``: weight
-    of the start estimate relative to one sample). ``res`` (nw, L, 2) is written."""
+    corrected by generalised least squares on the window (linearised with ``sens``): the residual and
+    the two sensitivity columns are whitened by each channel's noise model before the 2x2 normal
+    equations are formed, as the chi-square statistics whiten them (with ordinary least squares
+    under correlated noise the start correction would leave structure that a candidate could take
+    up). ``noise[c] = (rho, theta, marginal, innovation)``: the channel's ARMA(1,1) innovations
+    filter (:meth:`.noise.ChannelNoise.arma`; rho 0: white, innovation = marginal); ``prior``: weight of
+    the start estimate relative to one sample. ``res`` (nw, L, 2) is written."""
     nw, L = out.shape[0], out.shape[1]
     for w in prange(nw):
-        a11 = prior * weight[0]
-        a22 = prior * weight[1]
+        a11 = prior / (noise[0, 2] * noise[0, 2])
+        a22 = prior / (noise[1, 2] * noise[1, 2])
         a12 = 0.0
         b1 = 0.0
         b2 = 0.0
-        for i in range(L):
-            for c in range(2):
+        for c in range(2):
+            rho, theta, marg, inn = noise[c, 0], noise[c, 1], noise[c, 2], noise[c, 3]
+            er = 0.0
+            e1 = 0.0
+            e2 = 0.0
+            pr = 0.0
+            p1 = 0.0
+            p2 = 0.0
+            for i in range(L):
                 r = meas[w, i, c] - (gain[c] * out[w, i, c] + offset[c])
                 res[w, i, c] = r
                 s1 = gain[c] * sens[w, i, c, 0]
                 s2 = gain[c] * sens[w, i, c, 1]
-                a11 += weight[c] * s1 * s1
-                a12 += weight[c] * s1 * s2
-                a22 += weight[c] * s2 * s2
-                b1 += weight[c] * s1 * r
-                b2 += weight[c] * s2 * r
+                if i == 0:
+                    er = r * inn / marg
+                    e1 = s1 * inn / marg
+                    e2 = s2 * inn / marg
+                else:
+                    er = r - rho * pr + theta * er
+                    e1 = s1 - rho * p1 + theta * e1
+                    e2 = s2 - rho * p2 + theta * e2
+                pr, p1, p2 = r, s1, s2
+                ww = 1.0 / (inn * inn)
+                a11 += ww * e1 * e1
+                a12 += ww * e1 * e2
+                a22 += ww * e2 * e2
+                b1 += ww * e1 * er
+                b2 += ww * e2 * er
         det = a11 * a22 - a12 * a12
         d1 = (a22 * b1 - a12 * b2) / det
         d2 = (a11 * b2 - a12 * b1) / det
@@ -287,7 +309,7 @@ class Kinematics:
         from .noise import white_noise_std
 
         y = np.asarray(y, float)
-        self.x = np.ascontiguousarray(y if x is None else x, float)
+        self.x = np.ascontiguousarray(replay_position(y if x is None else x, dt), float)
         c1, c2 = (lag, 0.0) if order == 1 else (2.0 * lag, lag * lag)
         xs = savgol_filter(y, VELOCITY_WINDOW, 2)
         v = savgol_filter(y, VELOCITY_WINDOW, 2, deriv=1, delta=dt)
@@ -306,6 +328,29 @@ class Kinematics:
         w = np.clip((np.abs(v) - lim) / lim, 0.0, 1.0)  # the blend from the measurement: same for every lag
         self.vf = np.ascontiguousarray(w * self.v + (1.0 - w) * slow)
         self.speed = np.abs(self.vf)
+
+
+REPLAY_SMOOTHING = 21  # samples of the cubic smoother of the position the hydraulic replay integrates
+
+
+def replay_position(x, dt: float) -> np.ndarray:
+    """The position the hydraulic replay takes its volume change from: the measured (true) position
+    smoothed (cubic, :data:`REPLAY_SMOOTHING` samples) in smooth motion, the samples themselves in a
+    stick-slip burst (where only the increments are exact; blend as :func:`.sensors.position_from_lagged`).
+
+    Why smoothed: the replay's volume change per sample is ``A dx``, so the position noise enters the
+    pressure residual as ``beta A / V`` times it (about 100 Pa of white noise at 5 um), in proportion
+    to ``beta``; judged against correlated pressure noise (whose innovations are small) that term
+    pulls the calibration's ``beta`` low, an errors-in-variables bias (measured: beta 15 % low on a
+    clean recording with AR(1) pressure noise of pole 0.95). Smoothed, the term is a fifth of it."""
+    from .sensors import BURST_BLEND
+
+    x = np.asarray(x, float)
+    smooth = savgol_filter(x, REPLAY_SMOOTHING, 3)
+    acc = np.abs(savgol_filter(x, 15, 2, deriv=2, delta=dt))
+    w = np.clip((acc - BURST_BLEND) / BURST_BLEND, 0.0, 1.0)
+    w = np.maximum(w, np.convolve(w, np.ones(REPLAY_SMOOTHING) / REPLAY_SMOOTHING, mode="same"))
+    return w * x + (1.0 - w) * smooth
 
 
 def burst_mask(x_p, dt: float, stroke: float) -> np.ndarray:

@@ -30,53 +30,19 @@ from . import effects as effects_pkg
 from .balances import BURST_ACCEL, BURST_ACCEL_SHORT, BURST_PAD
 from .channels import CHANNELS, SUBSYSTEMS
 from .evaluation import MIN_DURATION, Evaluator  # noqa: F401 - MIN_DURATION re-exported for the CLI
+from .candidates import SecondFold, cross_validate, fit_round, judge_structure, public_stats
 from .mismatch import mismatch_windows
 from .model import WINDOW
 from .parameter_file import written_parameters
-from .result import Candidate, Diagnosis
+from .result import Diagnosis
 from .sensors import SensorArtefacts
 from .statistics import BLOCK
 from .supply import analyse_supply, supply_verdict
-from .verdict import judge
+from .proposal import propose
+from .selection import forward_selection
+from .verdict import judge, judge_model
 
 FIRST_CALIBRATION_ITERATIONS = 3  # Levenberg-Marquardt Jacobians of the first calibration (only the hum search uses it)
-STRUCTURE_CANDIDATES = 5  # candidates (best held-out gains) whose structure is judged
-POLISHED = 3  # best candidates refitted jointly with their calibration parameters, longer
-PUBLIC_STATS = ("rms_over_noise", "block_ratio", "xcorr_u", "n", "chi2")
-
-
-def public_stats(st: dict) -> dict:
-    """The per-channel statistics a report shows."""
-    return {k: v for k, v in st.items() if k in PUBLIC_STATS}
-
-
-def _candidate(eff, var) -> Candidate:
-    return Candidate(effect=eff.name, kind=eff.kind, form=var.label, subsystems=list(eff.subsystems),
-                     signature=eff.signature, separating_test=eff.separating_test, lookalikes=list(eff.lookalikes),
-                     definition=eff, variant=var)
-
-
-def _fill(ev: Evaluator, c: Candidate, r, ho: dict, base: dict) -> None:
-    """A candidate's fields from a fit ``r`` and its held-out evaluation ``ho``."""
-    names = {p.name for p in c.variant.params}
-    c.params = dict(c.variant.report) | {p.name: float(v) for p, v in r.values.items() if p.name in names}
-    c.ci95 = {p.name: [float(a), float(b)] for p, (a, b) in r.ci95.items() if p.name in names}
-    c.recalibrated = {p.name: float(v) for p, v in r.values.items() if p.name not in names}
-    c.heldout_chi2_gain = float(base["chi2"] - ho["chi2"])
-    c.effect_size = ev.effect_size(ho, base, periodic=c.definition.periodic)
-    c.heldout = {ch: public_stats(ho["stats"][ch]) for ch in CHANNELS}
-    c.fit = ev.nrmse(ho["res"], r.params)
-    c.evaluations = r.nfev
-    c.heldout_eval, c.fit_result = ho, r
-
-
-def _say_candidate(say, c: Candidate, ho: dict) -> None:
-    vals = {k: v for k, v in c.params.items() if not isinstance(v, str)}
-    say(f"diagnose: {c.effect:30s} {c.form:12s} " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items())
-        + f"  held-out gain {c.heldout_chi2_gain:.0f}, block ratios "
-        + " ".join(f"{ho['stats'][ch]['block_ratio']:.2f}" for ch in CHANNELS))
-
-
 def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None) -> Diagnosis:
     """Full diagnosis of a recording.
 
@@ -112,13 +78,15 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
     m.remove_mains_hum(params)
     cal_params = ev.calibrate(iterations=FIRST_CALIBRATION_ITERATIONS)
     hum = m.remove_mains_hum(cal_params)
-    # noise levels from the recalibrated model's residual, then the final calibration
-    m.set_noise_from(m.residuals(cal_params, SensorArtefacts(), "all"))
+    # each channel's noise (level and correlation) from the fit span's residual of the recalibrated
+    # model, then the final calibration (weighted by it) and the noise once more from its residual
+    ev.estimate_noise()
     cal_params = ev.calibrate(cal_params)
-    nz = ev.noise
-    say(f"diagnose: {rec.duration:.1f} s recording, noise x_v {nz['x_v'].level:.2g} V, p1 {nz['p1'].level:.3g} Pa, "
-        f"p2 {nz['p2'].level:.3g} Pa, force {nz['force'].level:.3g} N; mains hum "
-        + (", ".join(f"{c} {h['amplitude_pa']:.0f} Pa at {h['frequency_hz']:.2f} Hz" for c, h in hum.items()) or "none"))
+    nz = ev.estimate_noise()
+    say(f"diagnose: {rec.duration:.1f} s recording, noise " + ", ".join(
+        f"{c} {n.level:.3g} (lag-1 correlation {n.lag1_correlation:.2f})" for c, n in nz.items()) + "; mains hum "
+        + (", ".join(f"{c} {h['amplitude_pa']:.0f} Pa at {h['frequency_hz']:.2f} Hz" for c, h in hum.items()) or "none")
+        + "; spikes " + (", ".join(f"{c} {len(i)}" for c, i in ev.spikes.items()) or "none"))
     calibration = ev.calibration_report()
     say("diagnose: recalibrated " + ", ".join(f"{k} {d['nominal']:.4g} -> {d['fitted']:.4g}"
                                               for k, d in calibration.items()))
@@ -126,38 +94,29 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
     base_nom = ev.heldout(params, SensorArtefacts())
     say("diagnose: held-out block ratio (1 = the noise alone) " +
         ", ".join(f"{c} {base['stats'][c]['block_ratio']:.2f}" for c in CHANNELS))
-    # 2. candidates
-    cands, limits = [], {}
-    for eff in effects_pkg.load(effect_names):
-        if eff.limit is not None:
-            limits[eff.name] = eff.limit(ev)
-        for var in eff.variants:
-            r = ev.fit_candidate(eff, var)
-            ho = ev.heldout(r.params, r.art, eff.subsystems, base)
-            c = _candidate(eff, var)
-            _fill(ev, c, r, ho, base)
-            cands.append(c)
-            _say_candidate(say, c, ho)
-    # 3. the best candidates (by held-out gain) refitted jointly with their calibration
-    for c in sorted(cands, key=lambda c: -c.heldout_chi2_gain)[:POLISHED]:
-        r = ev.fit_candidate(c.definition, c.variant, polish=True, start=c.fit_result)
-        ho = ev.heldout(r.params, r.art, c.definition.subsystems, base)
-        if ho["chi2"] < c.heldout_eval["chi2"]:
-            _fill(ev, c, r, ho, base)
-        say(f"diagnose: polished {c.effect} {c.form}: held-out gain {c.heldout_chi2_gain:.0f}")
-    # 4. structure left on the validation span once only the calibration is re-fitted there
+    # 2. every catalogue effect's forms fitted on the fit span, judged on the validation span; the best
+    # polished jointly with their calibration
+    effects = effects_pkg.load(effect_names)
+    limits = {eff.name: eff.limit(ev) for eff in effects if eff.limit is not None}
+    cands = fit_round(ev, effects, base, log=say)
+    fold2 = SecondFold(ev)  # every candidate judged on both folds (held-out gain summed)
+    cross_validate(fold2, cands)
+    # 3. structure left on the validation span once only the calibration is re-fitted there
     base_struct = ev.structure(*ev.cal, SUBSYSTEMS)
     base["structure"] = base_struct["stats"]
-    for c in sorted(cands, key=lambda c: -c.heldout_chi2_gain)[:STRUCTURE_CANDIDATES]:
-        if c.heldout_chi2_gain <= 0:
-            continue
-        st = ev.structure(c.fit_result.params, c.fit_result.art, c.definition.subsystems, base_struct)
-        c.structure = {ch: public_stats(st["stats"][ch]) for ch in CHANNELS}
-        c.recalibrated_chi2_gain = float(base_struct["chi2"] - st["chi2"])
+    judge_structure(ev, cands, base_struct)
     say("diagnose: structure with the calibration re-fitted on the validation span, baseline: " +
         ", ".join(f"{ch} {base['structure'][ch]['block_ratio']:.2f}" for ch in CHANNELS))
     where = mismatch_windows(m, base, ev.noise, params["stroke"])
     verdict, chosen = judge(base, cands, where)
+    selection = None
+    if verdict.effect == "unexplained":  # several effects at once (selection.py)
+        selection = forward_selection(ev, effects, base, base_struct, cands, fold2, log=say)
+        verdict, chosen = judge_model(base, selection, verdict, ev.base_mass)
+    if verdict.effect == "unexplained":  # a term outside the catalogue, as a hypothesis (proposal.py)
+        partial = selection["model"] if selection and selection["model"] is not None else None
+        on = (partial.fit_result.params, partial.fit_result.art, partial.heldout_eval) if partial else (*ev.cal, base)
+        verdict.proposal = propose(ev, *on, log=say)
     # 5. a recorded supply pressure tests the supply effects directly (diagnose/supply.py)
     hum_f = next((h["frequency_hz"] for h in hum.values()), None)
     supply = analyse_supply(rec, ev.cal[0], m.n_fit, hum_f)
@@ -179,7 +138,7 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
                    "closed_loop": rec.x_ref is not None, "sampling": dict(getattr(rec, "sampling", {}) or {}),
                    "warnings": list(getattr(rec, "warnings", []) or [])},
         noise={c: float(n.level) for c, n in ev.noise.items()},
-        sensor_artefacts={"mains_hum": hum},
+        sensor_artefacts={"mains_hum": hum, **ev.sensor_artefacts()},
         validation={"t_start": float(rec.t[m.spans["val"].start]), "t_end": float(rec.t[m.n - 1])},
         fit_span={"t_start": float(rec.t[0]), "t_end": float(rec.t[m.spans["fit"].stop - 1])},
         method={"balances": "valve from command; hydraulics from measured motion, windows of "
@@ -197,6 +156,10 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
         candidates=sorted(best_per_effect.values(), key=lambda c: -c.heldout_chi2_gain),
         forms_tried=[{"effect": c.effect, "form": c.form, "params": c.params,
                       "heldout_chi2_gain": c.heldout_chi2_gain} for c in cands],
+        selection=None if selection is None else {
+            "steps": selection["steps"], "gain_on_top_of_the_others": dict(selection["members"]),
+            "tried_on_top": [{"on": [e.name for e, _ in c.components[:-1]], "effect": c.effect, "form": c.form,
+                              "params": c.params, "heldout_chi2_gain": c.heldout_chi2_gain} for c in selection["tried"]]},
         verdict=verdict,
         detection_limits=limits,
         supply=supply,

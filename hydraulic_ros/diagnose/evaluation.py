@@ -20,6 +20,7 @@ baseline, and does what every step of the diagnosis needs:
 from __future__ import annotations
 
 import sys
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from .channels import CHANNELS, SUBSYSTEMS, channels_of
 from .fitting import (LOSS_SCALE, CalibrationProjection, Param, apply_values, current_value, fit, fit_profiled,
                       residual_vector)
 from .model import BalanceModel
+from .noise import despike_recording, estimate_noise
 from .sensors import SensorArtefacts
 from .statistics import BLOCK, block_means, channel_statistics
 
@@ -45,7 +47,14 @@ STRUCTURE_ITERATIONS = 5  # ... of the validation-span recalibration behind the 
 SEEDS_REFINED = 1  # start points refined by the local fit
 
 
-def _free_parameter(target: str) -> Param:
+def union_subsystems(effects, fit: bool = False) -> tuple:
+    """The balances a set of effects shows in (``fit``: the ones their parameters are fitted on), in
+    :data:`~.channels.SUBSYSTEMS` order."""
+    wanted = {s for e in effects for s in ((e.fit_subsystems or e.subsystems) if fit else e.subsystems)}
+    return tuple(s for s in SUBSYSTEMS if s in wanted)
+
+
+def free_parameter(target: str) -> Param:
     """An unbounded Param that sets ``target`` (for perturbations and fixed values)."""
     return Param(target, target, "", -1e30, 1e30, 1.0)
 
@@ -71,11 +80,12 @@ class Evaluator:
     """
 
     def __init__(self, rec, params, fit_fraction: float = 0.6, log=None):
-        self.rec = rec
+        self.measured = rec
+        self.rec, self.spikes = despike_recording(rec, params)
         self.nominal = params
         self.base_mass = params["mass"]
         self.log = log or (lambda msg: print(msg, file=sys.stderr))
-        self.model = BalanceModel(rec, params["stroke"], fit_fraction)
+        self.model = BalanceModel(self.rec, params["stroke"], fit_fraction, spikes=self.spikes)
         m = self.model
         if len(m.spans["fit"].windows) < 2 or len(m.spans["val"].windows) < 2:
             raise ValueError(f"recording is {rec.duration:.2f} s: too short for fit and validation "
@@ -85,6 +95,22 @@ class Evaluator:
         self.evaluations = 0
         self._projections = {}
         self._base_fit_res = None
+        self._base = None  # (params, art, components) candidates are added to; None: the calibrated baseline
+
+    def estimate_noise(self) -> dict:
+        """Each channel's noise model from the fit span's residual of the calibrated model
+        (:func:`.noise.estimate_noise`); set on the balance model and returned."""
+        params, art = self.cal
+        res = self.model.residuals(params, art, "fit")
+        self.model.set_noise({c: estimate_noise(r) for c, r in res.items()})
+        self._projections = {}
+        return dict(self.model.noise)
+
+    def sensor_artefacts(self) -> dict:
+        """``report.json["sensor_artefacts"]``: the noise model per channel and the spikes found."""
+        t = self.measured.t
+        return {"noise": {c: n.to_json() for c, n in self.noise.items()},
+                "spikes": {c: {"count": int(len(i)), "t_s": [float(t[k]) for k in i]} for c, i in self.spikes.items()}}
 
     @property
     def noise(self) -> dict:
@@ -130,9 +156,47 @@ class Evaluator:
             ci.update(r.ci95)
         self.cal_values, self.cal_ci = vals, ci
         self.cal = (params, art)
+        self._base = None
         self._projections = {}
         self._base_fit_res = self.model.residuals(params, art, "fit")
         return params
+
+    def second_fold(self) -> "Evaluator":
+        """The other fold of a two-fold held-out evaluation: the same recording, noise models and
+        nominal model, fitted on the validation span and judged on the fit span, calibrated there
+        (from this fold's calibration)."""
+        import copy
+
+        other = copy.copy(self)
+        other.model = self.model.swapped()
+        other._projections = {}
+        other._base = None
+        other.calibrate(self.cal[0])
+        return other
+
+    @property
+    def base(self) -> tuple:
+        """(params, art) of the model candidates are fitted on top of: the calibrated baseline, or
+        the model set by :meth:`adding_to`."""
+        return self.cal if self._base is None else self._base[:2]
+
+    @property
+    def base_components(self) -> list:
+        """The (Effect, Variant) pairs already in the model candidates are added to."""
+        return [] if self._base is None else list(self._base[2])
+
+    @contextmanager
+    def adding_to(self, candidate):
+        """Fit and guess candidates on top of ``candidate``'s model (forward selection): the effect
+        modules' guesses see its residual, the fits free its effects' parameters jointly."""
+        saved = (self._base, self._base_fit_res)
+        r = candidate.fit_result
+        self._base = (r.params, r.art, list(candidate.components))
+        self._base_fit_res = self.model.residuals(r.params, r.art, "fit")
+        try:
+            yield self
+        finally:
+            self._base, self._base_fit_res = saved
 
     def calibration_report(self) -> dict:
         """``report.json["calibration"]``: nominal, fitted, 95 % interval and unit per parameter."""
@@ -179,13 +243,13 @@ class Evaluator:
             The gain in whitened sum of squares and the coefficient of each perturbation (1 = the
             perturbation as given).
         """
-        params, art = self.cal
+        params, art = self.base
         subs = (subsystem,)
         proj = self.projection(subs)
         base = residual_vector(self.model, {c: self._base_fit_res[c] for c in channels_of(subs)}, art, params)
         cols = []
         for targets in perturbations:
-            p1, a1 = apply_values(params, art, {_free_parameter(k): v for k, v in targets.items()}, self.base_mass)
+            p1, a1 = apply_values(params, art, {free_parameter(k): v for k, v in targets.items()}, self.base_mass)
             r1 = residual_vector(self.model, self.model.residuals(p1, a1, "fit", subs), a1, p1)
             cols.append(proj.project(r1 - base))
             self.evaluations += 1
@@ -214,7 +278,7 @@ class Evaluator:
             for the other.
         """
         m = self.model
-        params, _ = self.cal
+        params, _ = self.base
         idx = m.window_index(m.spans[span].windows)
         x, xv = m.x_p[idx], m.x_v[idx]
         ps = params["supply_pressure"]
@@ -229,16 +293,18 @@ class Evaluator:
     # -- candidates ---------------------------------------------------------------------
     def projection(self, subsystems) -> CalibrationProjection:
         """The calibration projection of a set of balances (computed once per set and calibration)."""
-        key = tuple(sorted(subsystems))
+        subs = tuple(sorted(subsystems))
+        key = (subs, id(self._base[0]) if self._base is not None else None)
         if key not in self._projections:
-            params, art = self.cal
-            self._projections[key] = CalibrationProjection(self.model, params, art, self.calibration_params(key), key,
+            params, art = self.base
+            self._projections[key] = CalibrationProjection(self.model, params, art, self.calibration_params(subs), subs,
                                                            self.base_mass)
             self.evaluations += self._projections[key].evaluations
         return self._projections[key]
 
-    def fit_candidate(self, effect, variant, polish: bool = False, start=None):
-        """Fit one form of an effect on the fit span.
+    def fit_candidate(self, effect, variant, polish: bool = False, start=None, refine: bool = True):
+        """Fit one form of an effect on the fit span, on top of :attr:`base` (the calibrated baseline
+        or, in forward selection, the model :meth:`adding_to` set).
 
         Parameters
         ----------
@@ -248,26 +314,33 @@ class Evaluator:
             Its form.
         polish : bool
             False: the calibration of its balances profiled out linearly, from the grid or the
-            effect's guess; True: fitted jointly with the calibration from ``start``.
+            effect's guess; True: fitted jointly with the calibration (and the base model's effects)
+            from ``start``.
         start : FitResult, optional
             The start of a polish (a previous fit of the same form).
+        refine : bool
+            After the profiled fit, a short joint refinement with the calibration (and the base
+            model's effects); False: the profiled fit only (screening).
 
         Returns
         -------
         FitResult
             The fitted form with the calibration of its balances.
         """
-        params, art = self.cal
+        params, art = self.base
         if variant.fixed:
-            params, art = apply_values(params, art, {_free_parameter(t): v for t, v in variant.fixed}, self.base_mass)
-        subs = tuple(effect.fit_subsystems or effect.subsystems)
+            params, art = apply_values(params, art, {free_parameter(t): v for t, v in variant.fixed}, self.base_mass)
+        prev = self.base_components
+        subs = union_subsystems([e for e, _ in prev] + [effect], fit=True)
         cal_free = self.calibration_params(subs)
+        prev_free = [p for _, v in prev for p in v.params]
+        joint = cal_free + prev_free + list(variant.params)
         if polish:
-            vals = [start.values.get(p) for p in cal_free] + [start.values[p] for p in variant.params]
-            r = fit(self.model, params, art, cal_free + list(variant.params), subs, start=vals,
-                    max_iter=POLISH_ITERATIONS, base_mass=self.base_mass)
+            vals = [start.values.get(p) for p in cal_free + prev_free] + [start.values[p] for p in variant.params]
+            r = fit(self.model, params, art, joint, subs, start=vals, max_iter=POLISH_ITERATIONS,
+                    base_mass=self.base_mass)
             self.evaluations += r.nfev
-            return self._recalibrate_rest(effect, r)
+            return self.recalibrate_rest([e for e, _ in prev] + [effect], r)
         seeds = effect.guess(self, variant) if effect.guess is not None else None
         if seeds is None:
             main = variant.params[0]
@@ -293,20 +366,22 @@ class Evaluator:
             self.evaluations += r.nfev
             if best is None or r.cost < best.cost:
                 best = r
+        if not refine:
+            return best
         # joint refinement with the calibration (the linearised calibration is crude when a parameter
         # must move far, e.g. beta beside entrained air)
-        vals = [best.values.get(p) for p in cal_free] + [best.values[p] for p in variant.params]
-        r = fit(self.model, params, art, cal_free + list(variant.params), subs, start=vals,
-                max_iter=FIT_ITERATIONS, base_mass=self.base_mass)
+        vals = ([best.values.get(p, current_value(params, art, p, self.base_mass)) for p in cal_free + prev_free]
+                + [best.values[p] for p in variant.params])
+        r = fit(self.model, params, art, joint, subs, start=vals, max_iter=FIT_ITERATIONS, base_mass=self.base_mass)
         self.evaluations += r.nfev
-        return self._recalibrate_rest(effect, r)
+        return self.recalibrate_rest([e for e, _ in prev] + [effect], r)
 
-    def _recalibrate_rest(self, effect, r):
-        """The calibration of the balances an effect shows in but is not fitted on, re-fitted there
-        with the effect as fitted (a sensor lag fitted on the hydraulics changes the kinematics the
+    def recalibrate_rest(self, effects, r):
+        """The calibration of the balances the effects show in but are not fitted on, re-fitted there
+        with the effects as fitted (a sensor lag fitted on the hydraulics changes the kinematics the
         force balance was calibrated with)."""
-        rest = [s for s in effect.subsystems if s not in (effect.fit_subsystems or effect.subsystems)
-                and s in ("hydraulic", "force")]
+        fitted = union_subsystems(effects, fit=True)
+        rest = [s for s in union_subsystems(effects) if s not in fitted and s in ("hydraulic", "force")]
         if not rest:
             return r
         r2 = fit(self.model, r.params, r.art, self.calibration_params(rest), tuple(rest), max_iter=FIT_ITERATIONS,
@@ -404,18 +479,22 @@ class Evaluator:
 
     def effect_size(self, ho: dict, base: dict, periodic: bool = False) -> float:
         """How far a held-out prediction ``ho`` departs from the baseline's, in what a 50-sample
-        (``BLOCK``) held-out test resolves: the largest channel rms of the block means of the residual
-        difference over the channel's block noise. Below 1 an effect changes nothing a held-out test
-        could see, however significant its fit.
+        (``BLOCK``) average of the channel's sensor resolves: the largest channel rms of the block means
+        of the residual difference over ``level / sqrt(BLOCK)``, the block-mean scatter of a white
+        sensor of the channel's noise level. Below 1 an effect changes nothing a physical reading of
+        the channel could tell, however significant its fit (a 0.02 % sensor gain can be significant).
+        The floor is the sensor's level, not its correlation: that the change is not the noise's slow
+        wander is what the whitened held-out gain and its agreement between the two folds establish.
 
         ``periodic`` (a line, e.g. a pump ripple): block means average a line away (sinc(f BLOCK dt):
         0.64 at 10 Hz, 0 at 20 Hz), so the line's own amplitude, sqrt(2) times the difference's rms per
-        sample, is compared with the same block noise: a line moves the prediction by its amplitude at
-        its crests, as a slow change moves it by its block mean."""
+        sample, is compared with the same floor: a line moves the prediction by its amplitude at its
+        crests, as a slow change moves it by its block mean."""
         out = 0.0
         for ch in CHANNELS:
             d = np.asarray(ho["res"][ch]) - np.asarray(base["res"][ch])
             d, crest = (d[np.isfinite(d)], np.sqrt(2.0)) if periodic else (block_means(d, BLOCK), 1.0)
             if d.size:
-                out = max(out, float(crest * np.sqrt(np.mean(d ** 2)) / self.noise[ch].block_sigma(BLOCK)))
+                floor = self.noise[ch].level / np.sqrt(BLOCK)
+                out = max(out, float(crest * np.sqrt(np.mean(d ** 2)) / floor))
         return out

@@ -37,6 +37,10 @@ class SensorChain:
     hum_amplitude: float = 0.0  # Pa on both pressure channels
     hum_frequency: float = 60.0
     artefacts: SensorArtefacts = SensorArtefacts()
+    pressure_noise_pole: float = 0.0  # AR(1) pole of the pressure noise (0: white; the rms stays noise_p)
+    spike_rate: float = 0.0  # isolated spikes per sample on each of ``spike_channels``
+    spike_size: float = 20.0  # spike amplitude in noise standard deviations (random sign)
+    spike_channels: tuple = ("x_p", "p1", "p2")
 
     def measure(self, true: dict, rng, dt: float = SAMPLE) -> dict:
         """Measured columns from true ``x_v``, ``x_p``, ``p1``, ``p2``, ``u`` sampled every ``dt``."""
@@ -53,8 +57,27 @@ class SensorChain:
                "u": _quantise(true["u"], -10.0, 10.0, self.bits)}
         for c in ("p1", "p2"):
             p = art.measured_pressure(true[c], c) + hum
-            out[c] = _quantise(p + rng.normal(0, self.noise_p, n), 0.0, 2e6, self.bits)
+            out[c] = _quantise(p + correlated_noise(rng, n, self.noise_p, self.pressure_noise_pole), 0.0, 2e6, self.bits)
+        if self.spike_rate > 0.0:
+            sd = {"x_p": self.noise_x_p, "x_v": self.noise_x_v, "p1": self.noise_p, "p2": self.noise_p}
+            for c in self.spike_channels:
+                k = np.flatnonzero(rng.random(n) < self.spike_rate)
+                out[c] = out[c].copy()
+                out[c][k] += self.spike_size * sd[c] * rng.choice([-1.0, 1.0], k.size)
         return out
+
+
+def correlated_noise(rng, n: int, std: float, pole: float = 0.0) -> np.ndarray:
+    """``n`` samples of AR(1) noise of marginal standard deviation ``std`` and pole ``pole``
+    (``pole`` 0: white), started in its stationary state."""
+    e = rng.normal(0.0, std, n)
+    if pole == 0.0:
+        return e
+    from scipy.signal import lfilter
+
+    e *= np.sqrt(1.0 - pole * pole)
+    e[0] /= np.sqrt(1.0 - pole * pole)
+    return lfilter([1.0], [1.0, -pole], e)
 
 
 def _quantise(v, lo, hi, bits):

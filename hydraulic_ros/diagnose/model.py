@@ -39,8 +39,15 @@ class Span:
 class BalanceModel:
     """Signals, spans and residuals of one recording (see module docstring)."""
 
-    def __init__(self, rec, stroke: float, fit_fraction: float = 0.6, window: int = WINDOW):
+    def __init__(self, rec, stroke: float, fit_fraction: float = 0.6, window: int = WINDOW, spikes=None):
         self.rec = rec
+        # samples whose measurement was a spike (replaced in ``rec``): left out of the residuals of
+        # the channel and of the force balance, which reads the pressures (a position spike, replaced,
+        # leaves the smoothed kinematics as they were)
+        self.spike_samples = {c: np.zeros(0, dtype=np.int64) for c in CHANNELS}
+        for c, idx in (spikes or {}).items():
+            for m in {"x_v": ("x_v",), "p1": ("p1", "force"), "p2": ("p2", "force")}.get(c, ()):
+                self.spike_samples[m] = np.union1d(self.spike_samples[m], np.asarray(idx, dtype=np.int64))
         self.dt = float(rec.dt)
         self.n = rec.n
         self.window = int(window)
@@ -107,8 +114,10 @@ class BalanceModel:
         for c in ("p1", "p2"):
             r = np.zeros(self.n)
             ok = np.zeros(self.n, dtype=bool)
-            r[idx] = res[c].ravel()
-            ok[idx] = True
+            vals = res[c].ravel()
+            good = np.isfinite(vals)  # a spike's sample is left out
+            r[idx[good]] = vals[good]
+            ok[idx[good]] = True
             hp = r - savgol_filter(r, 101, 3)
             ok &= np.abs(hp) < 4.0 * white_noise_std(hp[ok]) * np.sqrt(6.0 / 5.0)  # spikes of a poor model out
             h = find_mains_hum(r, t, ok)
@@ -178,7 +187,22 @@ class BalanceModel:
         if "force" in subsystems:
             kin = kin or self.kinematics(art)
             out["force"] = self._force(params, art, kin, a, b)
+        for c, r in out.items():
+            k = self.spike_samples[c]
+            if k.size:
+                self._leave_out(c, r, k, a, b, starts)
         return out
+
+    def _leave_out(self, channel, r, k, a, b, starts) -> None:
+        """Set the residual samples ``k`` (sample indices) of ``channel`` to NaN (in place)."""
+        if r.ndim == 1:
+            k = k[(k >= a) & (k < b)]
+            r[k - a] = np.nan
+            return
+        w = np.searchsorted(starts, k, side="right") - 1
+        i = k - np.asarray(starts)[np.clip(w, 0, None)]
+        ok = (w >= 0) & (i < self.window)
+        r[w[ok], i[ok]] = np.nan
 
     def _measured_windows(self, starts):
         """Measured pressures cut into the windows (cached per window set)."""
@@ -202,10 +226,86 @@ class BalanceModel:
         out = np.empty((nw, L, 2))
         sens = np.empty((nw, L, 2, 2))
         hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
-        w = 1.0 / np.array([self.noise["p1"].level, self.noise["p2"].level]) ** 2
         r = np.empty_like(out)
-        window_residuals(mw["meas"], out, sens, g, off, w, 1.0 / P0_PRIOR ** 2, r)
+        window_residuals(mw["meas"], out, sens, g, off, self._window_noise(), 1.0 / P0_PRIOR ** 2, r)
         return {"p1": r[:, :, 0], "p2": r[:, :, 1]}
+
+    def _window_noise(self) -> np.ndarray:
+        """The pressure channels' ARMA(1,1) innovations filters (2 x 4), as :func:`.balances.window_residuals` takes them."""
+        return np.ascontiguousarray(np.stack([self.noise["p1"].arma(), self.noise["p2"].arma()]))
+
+    def hydraulic_flow_response(self, params, art, span: str, flow) -> dict:
+        """How the hydraulic balance's residual on ``span`` changes with an extra flow into the chambers
+        (linearised about ``params``): for ``flow`` (n x 2, m^3/s into chamber 1 and 2 per sample) the
+        change of the ``p1``/``p2`` residuals (windows x samples, Pa), each window's initial pressures
+        re-estimated as the residual itself does.
+
+        The replay's sensitivity to its initial pressures, ``S(k) = dp(k)/dp0``, is also its state
+        transition: a rate perturbation ``g(j) = beta/V(j) flow(j)`` moves the pressures by
+        ``S(k) sum_{j<k} S(j)^-1 g(j) dt``."""
+        sp = self.spans[span]
+        starts = sp.windows
+        L = self.window
+        kin = self.kinematics(art)
+        g = np.array([art.gain_p1, art.gain_p2])
+        off = np.array([art.offset_p1, art.offset_p2])
+        mw = self._measured_windows(starts)
+        p0 = np.ascontiguousarray((mw["p0"] - off) / g)
+        out = np.empty((len(starts), L, 2))
+        sens = np.empty((len(starts), L, 2, 2))
+        hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
+        idx = self.window_index(starts)
+        x = kin.x[idx]
+        v1 = params["dead_volume_1"] + params.area_1 * x
+        v2 = params["dead_volume_2"] + params.area_2 * (params["stroke"] - x)
+        f = np.asarray(flow, float)[idx]  # windows x L x 2
+        rate = np.stack([params["beta"] / v1 * f[..., 0], params["beta"] / v2 * f[..., 1]], axis=2) * self.dt
+        det = sens[..., 0, 0] * sens[..., 1, 1] - sens[..., 0, 1] * sens[..., 1, 0]
+        inv = np.empty_like(sens)
+        inv[..., 0, 0], inv[..., 1, 1] = sens[..., 1, 1] / det, sens[..., 0, 0] / det
+        inv[..., 0, 1], inv[..., 1, 0] = -sens[..., 0, 1] / det, -sens[..., 1, 0] / det
+        c = np.einsum("wkij,wkj->wki", inv, rate)
+        c = np.cumsum(c, axis=1) - c  # sum over j < k
+        dp = np.einsum("wkij,wkj->wki", sens, c)
+        dr = -g * dp  # the residual is measured minus predicted
+        gs = g[None, None, :, None] * sens  # d(prediction)/d(p0), windows x L x 2 x 2
+        # generalised least squares of the start correction, as window_residuals does it
+        A = np.zeros((len(starts), 2, 2))
+        b = np.zeros((len(starts), 2))
+        for c, ch in enumerate(("p1", "p2")):
+            nz = self.noise[ch]
+            wr = nz.innovations(dr[..., c])
+            ws = [nz.innovations(gs[..., c, i]) for i in range(2)]
+            for i in range(2):
+                b[:, i] += np.sum(ws[i] * wr, axis=1)
+                for j in range(2):
+                    A[:, i, j] += np.sum(ws[i] * ws[j], axis=1)
+            A[:, c, c] += 1.0 / (P0_PRIOR ** 2 * nz.level ** 2)
+        d = np.linalg.solve(A, b[..., None])[..., 0]
+        dr = dr - np.einsum("wkci,wi->wkc", gs, d)
+        return {"p1": dr[:, :, 0], "p2": dr[:, :, 1]}
+
+    def swapped(self) -> "BalanceModel":
+        """This model with the fit and validation spans exchanged (the second fold of a two-fold
+        held-out evaluation): fit on the validation span, judged on the fit span. Signals, noise
+        models and caches are shared."""
+        import copy
+
+        other = copy.copy(self)
+        other.spans = {"fit": self.spans["val"], "val": self.spans["fit"]}
+        other._meas_cache = {}
+        return other
+
+    def with_position(self, x_p) -> "BalanceModel":
+        """This model with the measured position replaced by ``x_p`` [m] (burst mask and segments kept,
+        so that residuals keep their shape): how a position-sensor term changes the balances."""
+        import copy
+
+        other = copy.copy(self)
+        other.x_p = np.ascontiguousarray(x_p, float)
+        other._kin = {}
+        other._meas_cache = {}
+        return other
 
     def _force(self, params, art, kin, a, b):
         p1 = np.ascontiguousarray(art.true_pressure(self.p["p1"], "p1"))

@@ -96,6 +96,12 @@ class ChannelNoise:
         """Correlation of consecutive noise samples."""
         return self.rho * self.ar_level ** 2 / self.level ** 2 if self.level > 0 else 0.0
 
+    def arma(self) -> np.ndarray:
+        """``[rho, theta, marginal std, innovation std]`` of the ARMA(1,1) form ``(1 - rho B) n =
+        (1 - theta B) e`` (for the numba kernels: :func:`.balances.window_residuals`)."""
+        rho, theta, innov = self._arma()
+        return np.array([rho, theta, self.level, innov])
+
     def _arma(self):
         """(rho, theta, innovation std) of the ARMA(1,1) form ``(1 - rho B) n = (1 - theta B) e``."""
         rho, sw2 = self.rho, self.white_level ** 2
@@ -153,3 +159,205 @@ class ChannelNoise:
         """``level`` and ``lag1_correlation`` (the issue's report fields) and the model's parts."""
         return {"level": self.level, "lag1_correlation": self.lag1_correlation, "model": "AR(1) + white",
                 "ar_pole": self.rho, "ar_level": self.ar_level, "white_level": self.white_level}
+
+
+# ----------------------------------------------------------------------------- estimation
+
+MAX_LAG = 40  # samples of the variogram the noise model is fitted to (40 ms at 1 kHz)
+MAX_POLE = 0.98  # largest AR pole: a slower "noise" is indistinguishable from slow structure (model error)
+AR_SUPPORT = 3.0  # the AR(1) + white model is taken when it fits the variogram this many times better than white
+_CHI2_1_MEDIAN = 0.454936423119572  # median of a chi-square variable with one degree of freedom
+
+
+def _runs(r):
+    """The contiguous finite runs of a residual (rows of a 2-D one are separate)."""
+    rows = r if r.ndim == 2 else r[None, :]
+    for row in rows:
+        ok = np.isfinite(row)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            yield row[a:b]
+
+
+def robust_variogram(r, max_lag: int = MAX_LAG) -> np.ndarray:
+    """``V(k) = E[(x_{i+k} - x_i)^2] / 2`` for k = 1..``max_lag``, robustly (median of the squared
+    differences over the chi-square median: a few outliers or bursts do not move it), over the runs
+    of ``r``. Differences cancel any offset and nearly all slow content at small lags."""
+    runs = [x for x in _runs(np.asarray(r, float)) if x.size > max_lag]
+    out = np.empty(max_lag)
+    for k in range(1, max_lag + 1):
+        d = np.concatenate([x[k:] - x[:-k] for x in runs]) if runs else np.zeros(0)
+        out[k - 1] = 0.5 * float(np.median(d * d)) / _CHI2_1_MEDIAN if d.size else np.nan
+    return out
+
+
+def estimate_noise(r, max_lag: int = MAX_LAG) -> ChannelNoise:
+    """A channel's noise model from a residual that is mostly noise (the fit span's residual of the
+    recalibrated model, spikes left out).
+
+    The robust variogram (:func:`robust_variogram`) of AR(1) + white noise is
+    ``sw^2 + sa^2 (1 - rho^k)``; slow structure (a model error the calibration did not remove)
+    adds about ``b k^2`` at small lags, which is fitted as a nuisance term so that it is not taken
+    for correlated noise. The AR part is kept only where it fits the variogram
+    :data:`AR_SUPPORT` times better than white noise plus that nuisance (else the noise is white at
+    the variogram's level), and its pole is at most :data:`MAX_POLE`.
+
+    Parameters
+    ----------
+    r : array_like
+        The residual (1-D with NaN gaps, or windows x samples), channel unit.
+    max_lag : int
+        Lags of the variogram used.
+
+    Returns
+    -------
+    ChannelNoise
+    """
+    from scipy.optimize import least_squares
+
+    V = robust_variogram(r, max_lag)
+    if not np.all(np.isfinite(V)) or V[-1] <= 0:
+        x = np.asarray(r, float)
+        return ChannelNoise.white(max(white_noise_std(x[np.isfinite(x)]), 1e-300))
+    k = np.arange(1, V.size + 1, dtype=float)
+    s = float(V[-1])
+
+    def rel(th, ar: bool):
+        sw2, sa2, rho, b = th[0] * s, th[1] * s, th[2], th[3] * s / V.size ** 2
+        return (sw2 + (sa2 * (1.0 - rho ** k) if ar else 0.0) + b * k * k) / V - 1.0
+
+    best = None
+    for rho0 in (0.5, 0.8, 0.9, 0.95):
+        fit = least_squares(rel, [0.3, 0.7, rho0, 0.01], args=(True,),
+                            bounds=([0.0, 0.0, 0.0, 0.0], [10.0, 10.0, MAX_POLE, 10.0]))
+        if best is None or fit.cost < best.cost:
+            best = fit
+    white = least_squares(lambda th: rel([th[0], 0.0, 0.0, th[1]], False), [1.0, 0.01],
+                          bounds=([0.0, 0.0], [10.0, 10.0]))
+    if white.cost <= AR_SUPPORT * best.cost:
+        return ChannelNoise.white(math.sqrt(white.x[0] * s))
+    sw2, sa2, rho = best.x[0] * s, best.x[1] * s, float(best.x[2])
+    return ChannelNoise(white_level=math.sqrt(sw2), ar_level=math.sqrt(sa2), rho=rho)
+
+
+# ----------------------------------------------------------------------------- spikes
+
+SPIKE_THRESHOLD = 8.0  # a sample this many robust standard deviations off its neighbours' local fit
+SPIKE_FIT_QUALITY = 3.0  # ... whose neighbours themselves fit within this many (else: fast motion, not a spike)
+# leave-one-out quadratic through the three samples either side, evaluated at the middle: the even
+# part of the neighbours, weighted (intercept of the least-squares line in j^2 through j = 1, 2, 3)
+_LOO_WEIGHTS = np.array([6.0, 3.0, -2.0]) / 7.0
+
+
+def _loo_prediction(y: np.ndarray) -> tuple:
+    """(prediction of each sample from its six neighbours, rms misfit of those neighbours to the
+    quadratic), both NaN within 3 samples of the ends."""
+    n = y.size
+    pred = np.full(n, np.nan)
+    misfit = np.full(n, np.nan)
+    if n < 7:
+        return pred, misfit
+    c = slice(3, n - 3)
+    even = [(y[3 - j:n - 3 - j] + y[3 + j:n - 3 + j]) / 2.0 for j in (1, 2, 3)]
+    odd = [(y[3 + j:n - 3 + j] - y[3 - j:n - 3 - j]) / 2.0 for j in (1, 2, 3)]
+    a0 = sum(w * e for w, e in zip(_LOO_WEIGHTS, even))
+    # the quadratic's even part: a0 + a2 j^2 fitted to the three even means; odd part: a1 j to the odd ones
+    jj = np.array([1.0, 4.0, 9.0])
+    a2 = sum((jv - jj.mean()) * e for jv, e in zip(jj, even)) / float(np.sum((jj - jj.mean()) ** 2))
+    a1 = sum(j * o for j, o in zip((1.0, 2.0, 3.0), odd)) / 14.0
+    sq = sum((e - a0 - a2 * jv) ** 2 for e, jv in zip(even, jj)) * 2.0
+    sq = sq + sum((o - a1 * j) ** 2 for o, j in zip(odd, (1.0, 2.0, 3.0))) * 2.0
+    pred[c] = a0
+    misfit[c] = np.sqrt(sq / 3.0)  # 6 points, 3 parameters
+    return pred, misfit
+
+
+def find_spikes(y, threshold: float = SPIKE_THRESHOLD) -> np.ndarray:
+    """Isolated outliers of a series (sensor spikes), robustly.
+
+    Each sample is compared with the quadratic that its three neighbours on either side fit
+    (leave-one-out): a spike is a sample more than ``threshold`` robust standard deviations (MAD of
+    those leave-one-out errors over the whole series, so the spikes do not inflate it) off that
+    quadratic, while the neighbours themselves fit it within :data:`SPIKE_FIT_QUALITY` (fast plant
+    motion, a stick-slip burst, leaves its neighbours off any quadratic and is never a spike), and
+    the larger of two adjacent candidates.
+
+    Parameters
+    ----------
+    y : array_like
+        The series (a measured channel, or a balance residual), any unit.
+    threshold : float
+        In robust standard deviations of the leave-one-out error.
+
+    Returns
+    -------
+    ndarray of int
+        Sample indices of the spikes, ascending.
+    """
+    y = np.asarray(y, float)
+    pred, misfit = _loo_prediction(y)
+    e = y - pred
+    ok = np.isfinite(e)
+    if ok.sum() < 20:
+        return np.zeros(0, dtype=int)
+    scale = 1.4826 * float(np.median(np.abs(e[ok] - np.median(e[ok]))))
+    if scale <= 0.0:
+        scale = float(np.std(e[ok])) or 1e-300
+    z = np.where(ok, np.abs(e) / scale, 0.0)
+    # the neighbours' own fit, relative to the noise of a 6-point quadratic misfit (~ the noise level)
+    quality = np.where(ok, misfit / scale, np.inf)
+    cand = np.flatnonzero((z > threshold) & (quality < SPIKE_FIT_QUALITY))
+    keep = [k for k in cand if z[k] >= max(z[max(k - 1, 0)], z[min(k + 1, y.size - 1)])]
+    return np.asarray(keep, dtype=int)
+
+
+def replace_spikes(y, idx) -> np.ndarray:
+    """A copy of ``y`` with the samples ``idx`` replaced by their neighbours' leave-one-out quadratic."""
+    y = np.asarray(y, float).copy()
+    if len(idx):
+        pred, _ = _loo_prediction(y)
+        for k in idx:
+            y[k] = pred[k] if np.isfinite(pred[k]) else np.nanmedian(y[max(k - 3, 0):k + 4])
+    return y
+
+
+SPIKE_CHANNELS = ("x_p", "x_v", "p1", "p2", "p_s")
+
+
+def despike_recording(rec, params):
+    """The recording with its isolated sensor spikes replaced, and where they were.
+
+    Spikes are looked for in every measured channel: the piston position, the chamber (and supply)
+    pressures on their own series; the spool in the valve balance's residual (measured minus the
+    valve model driven by the command, ``params``' valve), so that the spool's fast answer to a
+    command step is not taken for a spike. The command ``u`` is what was sent, not a measurement.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording.
+    params : PlantParameters
+        The model whose valve predicts the spool.
+
+    Returns
+    -------
+    (Recording, dict)
+        A copy with the spikes replaced (:func:`replace_spikes`), and ``{channel: sample indices}``
+        for the channels with spikes.
+    """
+    from dataclasses import replace
+
+    from .balances import valve_prediction
+
+    found, cols = {}, {}
+    for ch in SPIKE_CHANNELS:
+        y = getattr(rec, ch, None)
+        if y is None:
+            continue
+        y = np.asarray(y, float)
+        probe = y - valve_prediction(params, rec.u, y[0], rec.dt) if ch == "x_v" else y
+        idx = find_spikes(probe)
+        if idx.size:
+            found[ch] = idx
+            cols[ch] = replace_spikes(y, idx) if ch != "x_v" else y - (probe - replace_spikes(probe, idx))
+    return (replace(rec, **cols) if cols else rec), found

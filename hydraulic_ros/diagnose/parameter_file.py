@@ -36,7 +36,8 @@ def written_parameters(ev, chosen, supply=None) -> dict:
     out = {"plant": params.to_dict(), "sensor": art.to_parameters(), "effect_parameters": [],
            "recalibrated_with_effect": {}}
     if chosen:
-        targets = [p.target for p in chosen.variant.params] + [t for t, _ in chosen.variant.fixed]
+        comps = chosen.components or [(chosen.definition, chosen.variant)]
+        targets = [p.target for _, v in comps for p in v.params] + [t for _, v in comps for t, _ in v.fixed]
         out["effect_parameters"] = sorted({parameter_name(t) for t in targets if t.startswith("plant:") or t == "payload"})
         out["recalibrated_with_effect"] = dict(chosen.recalibrated)
     named = (supply or {}).get("named")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from ..jsonio import write_json
-from .channels import CHANNELS
+from .channels import CHANNEL_UNITS, CHANNELS
 
 def _fmt(x) -> str:
     return f"{x:.4g}" if isinstance(x, (float, int)) and not isinstance(x, bool) else str(x)
@@ -15,6 +15,15 @@ def summary_text(rep: dict) -> str:
     """Plain-words summary with the numbers."""
     v = rep["verdict"]
     lines = ["# Model-discrepancy diagnosis", "", f"**Verdict: {v['effect']}** — {v['statement']}", ""]
+    if len(v.get("effects") or []) > 1:
+        lines += ["Effects named (the leading one first):", ""] + [
+            f"- **{e['effect']}**: {e['statement']}" for e in v["effects"]] + [""]
+    for pr in v.get("proposal") or []:
+        lines += [f"**Hypothesis (not a verdict):** in the {pr['balance']} balance, {pr['words']}: coefficient "
+                  f"{pr['coefficient']:.4g} {pr['unit']} (95 % {_fmt(pr['ci95'][0])} .. {_fmt(pr['ci95'][1])}), held-out "
+                  f"chi-square gain {pr['heldout_chi2_gain']:.0f}; held-out NRMSE "
+                  + ", ".join(f"{c} {_fmt(pr['fit_before'][c])} -> {_fmt(pr['fit_after'][c])}" for c in pr["fit_before"])
+                  + ". A term outside the catalogue; --write-params does not write it.", ""]
     val = rep["validation"]
     if "f_start_hz" in val:  # Bode diagnosis
         lines.append(f"Held-out validation: {len(val.get('f_hz', []))} frequencies (every other one), "
@@ -39,13 +48,21 @@ def summary_text(rep: dict) -> str:
                      + ".")
     for w in rec.get("warnings", []):
         lines.append(f"Warning: {w}")
-    hum = rep.get("sensor_artefacts", {}).get("mains_hum", {})
-    lines += ["", "## Sensor artefacts", ""]
+    arte = rep.get("sensor_artefacts", {})
+    hum = arte.get("mains_hum", {})
+    lines += ["", "## Sensor artefacts (never plant physics)", ""]
     if hum:
         lines += [f"- mains hum on {c}: {h['amplitude_pa']:.0f} Pa at {h['frequency_hz']:.3f} Hz (removed before the "
-                  "diagnosis; a sensor artefact, not plant physics)" for c, h in hum.items()]
+                  "diagnosis)" for c, h in hum.items()]
     else:
         lines.append("- no mains hum found")
+    for c, sp in (arte.get("spikes") or {}).items():
+        ts = ", ".join(f"{t:.3f}" for t in sp["t_s"][:8]) + (" ..." if sp["count"] > 8 else "")
+        lines.append(f"- {sp['count']} spike(s) on {c} at {ts} s (replaced, left out of every fit and statistic)")
+    if arte.get("noise"):
+        lines.append("- noise estimated from the fit span's residual: " + "; ".join(
+            f"{c} {n['level']:.3g} {CHANNEL_UNITS[c]}, lag-1 correlation {n['lag1_correlation']:.2f}"
+            for c, n in arte["noise"].items()) + " (every statistic is judged against this noise)")
     lines += ["", "## Calibration (re-fitted on the fit span before looking for missing physics)", "",
               "| parameter | nominal | fitted | 95 % interval |", "|---|---|---|---|"]
     for k, d in rep.get("calibration", {}).items():
@@ -88,10 +105,14 @@ def summary_text(rep: dict) -> str:
         br = " / ".join(f"{st[ch]['block_ratio']:.3g}" for ch in CHANNELS)
         ex = "yes" if c.get("explains") else (c.get("why_not") or "no")
         lines.append(f"| {c['effect']} | {ps} | {c['heldout_chi2_gain']:.0f} | {br} | {ex} |")
+    sel = rep.get("selection")
+    if sel:
+        lines += ["", "## Several effects at once (forward selection)", ""] + [f"- {st}" for st in sel["steps"]]
     if rep.get("parameters"):
+        named = [e["effect"] for e in v.get("effects") or []]
         lines += ["", "`--write-params` writes the recalibrated parameters"
-                  + (f" and the {v['effect']} parameters" if v["effect"] not in ("none", "unexplained", "ambiguous") else "")
-                  + " (PlantParameters names, ROS parameter-file layout)."]
+                  + (f" and the parameters of {' and '.join(named)}" if named else "")
+                  + " (PlantParameters names, ROS parameter-file layout); never a proposal's term."]
     return "\n".join(lines) + "\n"
 
 

@@ -89,10 +89,28 @@ class Candidate:
     evaluations: int = 0
     structure: dict | None = _optional()
     recalibrated_chi2_gain: float | None = _optional()
+    fold_gains: list = field(default_factory=list)  # held-out gain of each fold (validation span, fit span)
+    params_second_fold: dict = field(default_factory=dict)  # its parameters fitted on the validation span
     explains: bool = False
     why_not: str = ""
     definition: object = _hidden()  # the Effect (effects/base.py)
     variant: object = _hidden()  # its Variant
+    components: list = _hidden(factory=list)  # (Effect, Variant) of the whole model, this one last
+    added_to: object = _hidden()  # the Candidate this one was fitted on top of (forward selection), or None
+    structure_eval: dict = _hidden(factory=dict)  # its validation-span structure evaluation, where judged
+
+    @property
+    def label(self) -> str:
+        """``effect`` and ``form`` in words."""
+        return f"{self.effect} {self.form}".strip()
+
+    @property
+    def model_subsystems(self) -> tuple:
+        """The balances the whole model (every component) shows in, in :data:`~.channels.SUBSYSTEMS` order."""
+        from .channels import SUBSYSTEMS
+
+        wanted = {s for e, _ in self.components for s in e.subsystems} or set(self.subsystems)
+        return tuple(s for s in SUBSYSTEMS if s in wanted)
     heldout_eval: dict = _hidden(factory=dict)  # {"res", "stats", "chi2"} on the validation span
     fit_result: object = _hidden()  # the FitResult (params, art, values, ci95)
     close_forms: list = _hidden(factory=list)  # other forms of the same effect within the tie margin
@@ -225,6 +243,7 @@ class Diagnosis:
     mismatch: list
     candidates: list  # Candidate, the best form of each effect, best held-out gain first
     forms_tried: list
+    selection: dict | None
     verdict: Verdict
     detection_limits: dict
     supply: dict | None

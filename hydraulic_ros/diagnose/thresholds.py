@@ -17,6 +17,7 @@ MAX_INPUT_XCORR = 0.3
 TIE = 0.1
 """Candidates whose held-out gains differ by less than this share of the best are a tie."""
 MIN_EFFECT_SIZE = 1.0
-"""A named effect moves the held-out prediction by at least one block-noise level."""
+"""A named effect moves the held-out prediction by at least the block-mean scatter of a white sensor of
+the channel's noise level (``level / sqrt(50)``: :meth:`.evaluation.Evaluator.effect_size`)."""
 MISMATCH_WINDOW_RATIO = 4.0
 """Block ratio of one validation window that marks it as a mismatch window in the report."""

@@ -19,8 +19,8 @@ Decision (thresholds: :mod:`.thresholds`):
    baseline channel keeps structure once recalibrated (block ratio below ``MISMATCH_RATIO``) and
    no significant candidate gains beyond what that recalibration does. The report shows the
    calibration.
-2. A candidate **explains** the mismatch when its gain is significant (``SIGNIFICANT_GAIN``), it
-   moves the held-out prediction by at least ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 %
+2. A candidate **explains** the mismatch when its gain is significant (``SIGNIFICANT_GAIN``, summed
+   over the two folds of the held-out evaluation, each fold's gain positive), it moves the held-out prediction by at least ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 %
    sensor gain can be "significant" and still mean nothing), its main parameter is
    distinguishable from the neutral value (95 % interval), and what it leaves is noise at the
    sensors' level, uncorrelated with the command: every channel's block ratio at most
@@ -46,8 +46,29 @@ from .result import NamedEffect, Verdict
 from .thresholds import EXPLAINED_RATIO, MAX_INPUT_XCORR, MISMATCH_RATIO, MIN_EFFECT_SIZE, SIGNIFICANT_GAIN, TIE
 
 
+def is_evidence(c) -> tuple[bool, str]:
+    """Whether candidate ``c`` is evidence of an effect, whatever structure it leaves: a significant
+    held-out gain (summed over both folds), a positive gain in each fold (the same physics in both
+    halves of the recording), an effect of at least one block-noise level, and a main parameter whose
+    95 % interval excludes its neutral value. Returns (bool, the reason when not)."""
+    if c.heldout_chi2_gain < SIGNIFICANT_GAIN:
+        return False, f"held-out gain {c.heldout_chi2_gain:.0f} is not significant"
+    if c.fold_gains and min(c.fold_gains) <= 0.0:
+        return False, (f"the two halves disagree (held-out gain {c.fold_gains[0]:.0f} on the validation span, "
+                       f"{c.fold_gains[1]:.0f} on the fit span): not the same physics in both")
+    if c.effect_size < MIN_EFFECT_SIZE:
+        return False, (f"it changes the held-out prediction by {c.effect_size:.2f} block-noise levels only "
+                       "(too small to matter)")
+    main = c.main_parameter
+    ci = c.ci95.get(main.name)
+    if ci and ci[0] <= main.neutral <= ci[1]:
+        return False, f"its {main.name} is not distinguishable from {main.neutral:g} (95 % {ci[0]:.3g} .. {ci[1]:.3g})"
+    return True, ""
+
+
 def explains(c) -> tuple[bool, str]:
-    """Whether candidate ``c`` explains the mismatch, with the reason when it does not.
+    """Whether candidate ``c`` explains the mismatch (:func:`is_evidence`, and what it leaves is noise at
+    the sensors' level, uncorrelated with the command), with the reason when it does not.
 
     Parameters
     ----------
@@ -59,15 +80,9 @@ def explains(c) -> tuple[bool, str]:
     (bool, str)
         True and ``""``, or False and one line saying which test it failed.
     """
-    if c.heldout_chi2_gain < SIGNIFICANT_GAIN:
-        return False, f"held-out gain {c.heldout_chi2_gain:.0f} is not significant"
-    if c.effect_size < MIN_EFFECT_SIZE:
-        return False, (f"it changes the held-out prediction by {c.effect_size:.2f} block-noise levels only "
-                       "(too small to matter)")
-    main = c.main_parameter
-    ci = c.ci95.get(main.name)
-    if ci and ci[0] <= main.neutral <= ci[1]:
-        return False, f"its {main.name} is not distinguishable from {main.neutral:g} (95 % {ci[0]:.3g} .. {ci[1]:.3g})"
+    ok, why = is_evidence(c)
+    if not ok:
+        return ok, why
     touched = set(channels_of(c.subsystems))
     for ch, st in c.judged_stats.items():
         r = st["block_ratio"]
@@ -205,3 +220,75 @@ def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
         st += (f"; closest: {closest.effect} ({statement_params(closest)}, held-out gain "
                f"{closest.heldout_chi2_gain:.0f}, but {closest.why_not or 'it is not significant'})")
     return Verdict("unexplained", {}, st, where=where[:3], closest=closest.effect if closest is not None else None), None
+
+
+def _params_words(params: dict, ci: dict) -> str:
+    parts = []
+    for k, v in params.items():
+        if isinstance(v, (str, int)):
+            parts.append(f"{k} {v}")
+        else:
+            c = ci.get(k)
+            parts.append(f"{k} = {v:.4g}" + (f" (95 % {c[0]:.3g} .. {c[1]:.3g})" if c else ""))
+    return ", ".join(parts)
+
+
+def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) -> tuple[Verdict, object]:
+    """The verdict of a forward selection (:func:`.selection.forward_selection`).
+
+    Parameters
+    ----------
+    base : dict
+        The baseline's held-out evaluation (with ``structure``).
+    selection : dict
+        The selection's result: ``model`` (the final Candidate or None), ``members`` ((effect, gain on
+        top of the others) per effect), ``steps``.
+    single : Verdict
+        The single-effect verdict (``unexplained``), kept when the model explains nothing more.
+    base_mass : float
+        The nominal moving mass [kg] (a payload's parameter is the mass added to it).
+
+    Returns
+    -------
+    (Verdict, Candidate or None)
+        Every effect of the model named (``effects``, the leading one the one the model needs most)
+        when the joint model explains the recording (:func:`explains`, applied to the joint model with
+        the held-out gain measured against the baseline); else ``single`` with the part the selected
+        effects explain said in its statement.
+    """
+    from .candidates import component_values
+
+    model = selection["model"]
+    if model is None or len(model.components) < 2:
+        return single, None
+    base_ratios = baseline_ratios(base)
+    total = selection["total_gain"]
+    comps = component_values(model, base_mass)
+    gains = dict(selection["members"])
+    ok, why = explains(model)
+    weakest = min(gains.values()) if gains else 0.0
+    words = [f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)}" for e, v, p, ci in comps]
+    ratios_after = model.block_ratios
+    if not ok or weakest < SIGNIFICANT_GAIN:
+        reason = why or f"one of them adds only {weakest:.0f} on top of the others"
+        single.statement += ("; together, " + " and ".join(words) + f" explain part of it (held-out chi-square gain "
+                             f"{total:.0f}), but the joint model {reason}")
+        return single, None
+    order = sorted(comps, key=lambda t: -gains.get(t[0].name, 0.0))
+    named = []
+    for e, v, p, ci in order:
+        named.append(NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
+                                 f" held-out chi-square gain {gains.get(e.name, 0.0):.0f} on top of the other"
+                                 f"{'s' if len(comps) > 2 else ''}", gains.get(e.name, 0.0), candidate=model))
+    lead = order[0]
+    ch = _main_channel(model, base_ratios)
+    st = ("; ".join(n.statement for n in named) + f". Together they leave every balance at the noise level (held-out "
+          f"chi-square gain {total:.0f}; {CHANNEL_WORDS[ch]} block ratio {base_ratios[ch]:.2f} -> "
+          f"{ratios_after[ch]:.2f}); no single effect does")
+    if selection["steps"]:
+        st += "; selection: " + "; ".join(selection["steps"])
+    v = Verdict(lead[0].name, lead[2], st, channel=ch, separating_test=lead[0].separating_test,
+                evidence={"heldout_chi2_gain": total, "gain_on_top_of_the_others": gains,
+                          "block_ratio_before": base_ratios, "block_ratio_after": ratios_after},
+                effects=named, chosen=[model])
+    return v, model

@@ -39,7 +39,7 @@ from .metrics import step_metrics, total_variation_per_second, tracking_metrics
 
 THESIS_STEP_GAINS = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=1.0e4, eps=0.1, switching_law="sat")
 THESIS_SINE_GAINS = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=5.0e4, eps=0.1, switching_law="sat")
-STEP_GAINS_1KHZ = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=1.0e4, eps=1.0, switching_law="sat")
+STEP_GAINS_1KHZ = SlidingModeGains()  # the project's default gains at 1 kHz
 SINE_GAINS_1KHZ = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=5.0e4, eps=5.0, switching_law="sat")
 
 STEP_START = 0.05  # m, mid-lower stroke

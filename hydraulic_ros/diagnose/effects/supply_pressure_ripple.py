@@ -62,7 +62,7 @@ def strongest_line(ev, f_lo: float, f_hi: float, candidates: int = 40) -> tuple:
     t = m.rec.t[idx]
     n = int(idx.max()) + 1
     g = np.zeros(n)
-    res = {c: ev.fit_residual(c) for c in ("p1", "p2")}
+    res = {c: np.nan_to_num(ev.fit_residual(c)) for c in ("p1", "p2")}  # a spike's sample counts as 0
     for c in ("p1", "p2"):
         y = res[c] - res[c].mean(axis=1, keepdims=True)
         rev = np.cumsum(y[:, ::-1], axis=1)[:, ::-1]
@@ -122,7 +122,8 @@ def limit(ev, frequencies=LIMIT_FREQUENCIES) -> dict:
             for c in ("p1", "p2"):
                 b = np.cumsum(k[c] * trig(w * t), axis=1) * m.dt
                 b -= b.mean(axis=1, keepdims=True)
-                energy += 0.5 * float(np.sum(b * b)) / ev.noise[c].level ** 2
+                wb = ev.noise[c].innovations(b)  # the line as the whitened held-out statistic sees it
+                energy += 0.5 * float(np.sum(wb * wb))
         out[f"{f:g}"] = float(np.sqrt(SIGNIFICANT_GAIN / energy)) if energy > 0 else float("inf")
     ps = ev.cal[0]["supply_pressure"]
     said = ", ".join(f"{a / 1e3:.3g} kPa at {f} Hz ({100 * a / ps:.2g} % of the supply)" for f, a in out.items()
