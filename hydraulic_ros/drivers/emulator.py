@@ -40,7 +40,7 @@ import numpy as np
 from ..exceptions import IntegrationError
 from . import protocol as proto
 from .calibration import Calibration, dac_to_volts, volts_to_counts
-from ..cli.common import OneLineParser
+from ..arguments import OneLineParser
 
 NOISE_X_P = 5e-6  # m
 NOISE_P = 2e3  # Pa

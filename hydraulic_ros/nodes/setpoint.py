@@ -39,7 +39,7 @@ import math
 import sys
 import time
 
-from ..cli.common import OneLineParser
+from ..arguments import OneLineParser
 from ..topics import SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
 
 ERR = 2
