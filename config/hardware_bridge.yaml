@@ -12,6 +12,9 @@
     local_host: "127.0.0.1"      # local address for sensor datagrams
     local_port: 49153            # local UDP port for sensor datagrams
     keepalive_period: 0.02       # s, the current output is re-sent at least this often
+    # --- authentication (drivers/auth.py, docs/udp_protocol.md): read at configure ---
+    auth_key_file: ""            # shared DAQ key (hex, mode 0600); "": $HYDRAULIC_ROS_DAQ_KEY or ~/.config/hydraulic_ros/daq.key
+    allow_unauthenticated: false # true: protocol version 1 without a MAC (an isolated link only; warns at start)
     # --- safety (drivers/safety.py) ---
     watchdog_timeout: 0.05       # s, 0 V when no /hydraulic/valve_command within this time
     sensor_timeout: 0.1          # s, 0 V when no sensor sample within this time

@@ -32,6 +32,16 @@ class ProtocolError(HydraulicRosError, ValueError):
     """A DAQ datagram that does not follow the protocol."""
 
 
+class AuthenticationError(ProtocolError):
+    """A DAQ datagram refused by the link's authentication (``drivers/auth.py``), or an unusable key
+    file. ``kind``: ``forged``, ``unsigned``, ``replayed``, ``too_old``, ``out_of_order``,
+    ``unconfirmed`` (the receivers' counters), or ``key`` for the key file."""
+
+    def __init__(self, message: str, kind: str = "key"):
+        super().__init__(message)
+        self.kind = kind
+
+
 class NodeStartupError(HydraulicRosError):
     """A node's configuration that it cannot start with."""
 

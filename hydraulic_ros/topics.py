@@ -23,6 +23,7 @@ QoS profiles and the reasons for them: ``nodes/qos.py``.
 | ``setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it, `--lead` ahead of the stamp) | reliable, volatile, depth 10 |
 | ``friction_estimate`` | sensor_msgs/JointState | name ``[piston, bristle]``: position ``[x_hat m, z m]``, velocity ``[v_hat m/s, z' m/s]``, effort ``[F_f N, F_lugre N]`` | sensor data |
 | ``controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order, ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the answered sample | sensor data |
+| ``bridge_diagnostics`` | std_msgs/Float64MultiArray | ``BRIDGE_DIAGNOSTICS_FIELDS`` in order (the DAQ link's counters since configure), 1 Hz while configured | reliable, volatile, depth 10 |
 | ``estop``, ``estop_reset`` | std_msgs/Bool | true latches / resets the hardware bridge's e-stop | reliable, volatile |
 | ``/clock`` | rosgraph_msgs/Clock | simulated time (plant_sim in lockstep) | clock QoS |
 """
@@ -37,6 +38,7 @@ SETPOINT = "setpoint"
 SETPOINT_TRAJECTORY = "setpoint_trajectory"  # std_msgs/Float64MultiArray, optional
 FRICTION_ESTIMATE = "friction_estimate"
 CONTROLLER_DIAGNOSTICS = "controller_diagnostics"
+BRIDGE_DIAGNOSTICS = "bridge_diagnostics"  # std_msgs/Float64MultiArray, BRIDGE_DIAGNOSTICS_FIELDS, 1 Hz
 ESTOP = "estop"  # std_msgs/Bool: true latches the bridge's e-stop
 ESTOP_RESET = "estop_reset"  # std_msgs/Bool: true resets a latched e-stop
 CLOCK = "/clock"
@@ -55,6 +57,22 @@ DIAGNOSTICS_FIELDS = (
     "u_V",
     "sensor_stale",  # 1.0 when sensor data is stale and the controller commands 0 V
     "setpoint_m",
+)
+
+
+BRIDGE_DIAGNOSTICS_FIELDS = (
+    "received",  # sensor samples published (counts since configure)
+    "lost",  # gaps in the device's sequence numbers
+    "out_of_order",  # late datagrams dropped (older than the newest)
+    "rx_errors",  # malformed datagrams
+    "rx_foreign",  # datagrams from another address than the device
+    "forged",  # MAC does not verify
+    "unsigned",  # protocol version 1 (no MAC) on an authenticated link
+    "replayed",  # a sequence number seen before
+    "too_old",  # older than the replay window
+    "unconfirmed",  # echo not one of the bridge's recent command numbers (start-up round trip, another session)
+    "sent",  # command datagrams sent
+    "authenticated",  # 1.0: protocol version 2 with the MAC; 0.0: allow_unauthenticated
 )
 
 

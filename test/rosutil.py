@@ -58,7 +58,14 @@ ROS_ENV = {
     "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
     "RCUTILS_COLORIZED_OUTPUT": "0",
 }
+# the DAQ link is authenticated (drivers/auth.py): one key per test run, never the user's own
+_KEY_DIR = tempfile.mkdtemp(prefix="hydraulic_daq_key_")
+ROS_ENV["HYDRAULIC_ROS_DAQ_KEY"] = os.path.join(_KEY_DIR, "daq.key")
 os.environ.update(ROS_ENV)
+from hydraulic_ros.drivers.auth import generate_key_file, load_key  # noqa: E402
+
+generate_key_file(ROS_ENV["HYDRAULIC_ROS_DAQ_KEY"])
+DAQ_KEY = load_key()
 
 # the package's own child-process helpers (no rclpy at import): the tests use them as they are
 from hydraulic_ros.cli.processes import ChildProcess, module_command, ros_args, stop_all  # noqa: E402,F401

@@ -10,7 +10,7 @@ from hydraulic_ros.drivers import protocol as proto
 from hydraulic_ros.drivers.calibration import DAC_STEP
 from hydraulic_ros.drivers.emulator import NOISE_P, NOISE_X_P, NOISE_X_V, DeviceEmulator, query_status
 from hydraulic_ros.drivers.transport import UdpDaqDriver
-from rosutil import free_udp_ports, run_tool, start_node, stop_all
+from rosutil import DAQ_KEY, free_udp_ports, run_tool, start_node, stop_all
 
 LSB_X = 10 / 32768 * 0.1524 / 14  # one ADC count of the piston LVDT, m
 LSB_P = 10 / 32768 / 250 / 16e-3 * 300 * 6894.757  # one ADC count of a transducer, Pa
@@ -18,8 +18,8 @@ LSB_P = 10 / 32768 / 250 / 16e-3 * 300 * 6894.757  # one ADC count of a transduc
 
 @pytest.fixture
 def rig():
-    emu = DeviceEmulator(port=0, bridge_port=1, position=0.05, seed=3)
-    drv = UdpDaqDriver("127.0.0.1", emu.port, 0)
+    emu = DeviceEmulator(port=0, bridge_port=1, position=0.05, seed=3, key=DAQ_KEY)
+    drv = UdpDaqDriver("127.0.0.1", emu.port, 0, key=DAQ_KEY)
     drv.open()
     emu.bridge_addr = ("127.0.0.1", drv.local_port)
     emu.tick()  # warm up the numba kernels before the timed loop
@@ -63,7 +63,7 @@ def test_calibrated_values_match_true_state(rig):
         assert np.abs(e).max() < 5 * sigma + lsb, key
     assert np.mean([s.p_supply for s in samples]) == pytest.approx(emu.params["supply_pressure"], abs=3 * NOISE_P)
     seqs = [s.seq for s in samples]
-    assert seqs == sorted(seqs) and drv.stats.rx_errors == 0
+    assert seqs == sorted(seqs) and drv.stats.rx_errors == 0 and drv.stats.refused() == 0
 
 
 def test_command_reaches_valve_quantised_and_moves_piston(rig):
@@ -95,7 +95,7 @@ def test_bad_and_foreign_datagrams_counted_not_fatal(rig):
     try:
         s.sendto(b"garbage", ("127.0.0.1", emu.port))  # bad command to the device
         # a foreign source sending a valid sensor datagram to the bridge
-        s.sendto(proto.pack_sensor(1, 1, (0, 0, 0, 0, 0)), ("127.0.0.1", drv.local_port))
+        s.sendto(proto.pack_sensor(1, 1, (0, 0, 0, 0, 0), auth=drv.auth), ("127.0.0.1", drv.local_port))
     finally:
         s.close()
     assert len(read_n(drv, 50)) == 50

@@ -86,29 +86,80 @@ def command_for(h, volts, seconds):
     h.publish_until(h.cmd, Float64(data=volts), lambda: False, period=0.005, timeout=seconds)
 
 
-def test_calibrated_values_and_one_stamp_per_sample(rig):
-    h = rig
-    h.spin_for(0.3)
-    st = status(h)
-    js = [parse_joint_state(m) for m in h.js.msgs()[-200:]]
-    x_p = sum(j[1] for j in js) / len(js)
-    assert x_p == pytest.approx(st["x_p"], abs=5e-6)  # 200 samples: noise 5e-6/14 + quantisation
-    p1 = [m.fluid_pressure for m in h.p1.msgs()[-200:]]
-    p2 = [m.fluid_pressure for m in h.p2.msgs()[-200:]]
-    assert sum(p1) / len(p1) == pytest.approx(st["p1"], abs=1e3)
-    assert sum(p2) / len(p2) == pytest.approx(st["p2"], abs=1e3)
-    assert h.ps.msgs()[-1].fluid_pressure == pytest.approx(st["p_supply"], abs=1e4)
-    assert max(abs(p - st["p1"]) for p in p1) < 5 * 2e3 + 200
-    assert h.js.msgs()[-1].name == ["piston", "spool"]
-    # each sample: the same stamp on joint state and both chamber pressures
-    js_stamps = {stamp_to_float(m.header.stamp) for m in h.js.msgs()[-300:]}
-    p_stamps = [stamp_to_float(m.header.stamp) for m in h.p1.msgs()[-250:-50]]
-    assert sum(t in js_stamps for t in p_stamps) >= 0.95 * len(p_stamps)
-    assert h.p2.msgs()[-1].header.frame_id == "chamber_2"
-    # sample rate close to the emulator's 1 kHz
-    n0 = len(h.js)
-    h.spin_for(1.0)
-    assert 800 < len(h.js) - n0 < 1200
+def test_calibrated_values_one_stamp_per_sample_and_forged_datagrams_refused(tmp_path):
+    """The bridge publishes exactly the calibrated values of the device's datagrams, one header stamp
+    per sample on all three messages; forged, unsigned, replayed and too-old datagrams sent from the
+    device's own address (this host) are refused, counted on bridge_diagnostics and never published.
+    The device is an in-process emulator without noise at rest (0 V, inactive bridge): every genuine
+    sample has the same counts, so the check is exact and does not depend on timing."""
+    from std_msgs.msg import Float64MultiArray
+
+    from hydraulic_ros.drivers.auth import Authenticator
+    from hydraulic_ros.drivers.calibration import Calibration, counts_to_volts
+    from hydraulic_ros.drivers.emulator import DeviceEmulator
+    from rosutil import DAQ_KEY
+
+    (loc,) = free_udp_ports(1)
+    emu = DeviceEmulator(port=0, bridge_port=loc, noise=False, device_watchdog=0.0, key=DAQ_KEY, position=0.05)
+    emu.tick()
+    emu.start()
+    bridge = start_node(BRIDGE, params_file=CONFIG, ros_params={"device_port": emu.port, "local_port": loc,
+                                                                 "initial_state": "inactive"}, log_dir=tmp_path)
+    try:
+        with RosHarness("bridge_auth_test") as h:
+            reliable = 100  # the sensor publishers are reliable: a reliable collector gets every sample
+            js = h.collect(JointState, topics.JOINT_STATES, reliable)
+            p1 = h.collect(FluidPressure, topics.CHAMBER_1_PRESSURE, reliable)
+            p2 = h.collect(FluidPressure, topics.CHAMBER_2_PRESSURE, reliable)
+            link = h.collect(Float64MultiArray, topics.BRIDGE_DIAGNOSTICS, 10)
+            assert h.spin_until(lambda: len(js) > 200, 60), bridge.output()[-2000:]
+            counts = emu.counts_for(emu.history[-1][1])
+            cal = Calibration()
+            want_x = cal.piston.to_si(counts_to_volts(counts[proto.CH_PISTON_LVDT]))
+            want_p1 = cal.p1.to_si(counts_to_volts(counts[proto.CH_P1]))
+            # (the config file's pressure_full_scale is the code's to 1e-16: equal to 1e-12)
+            assert [parse_joint_state(m)[1] for m in js.msgs()[-100:]] == pytest.approx([want_x] * 100, rel=1e-12)
+            assert [m.fluid_pressure for m in p1.msgs()[-100:]] == pytest.approx([want_p1] * 100, rel=1e-12)
+            # one stamp per sample: the joint state's stamps are exactly the pressures' stamps
+            h.spin_for(0.2)
+            stamps = [stamp_to_float(m.header.stamp) for m in js.msgs()[50:-50]]
+            assert len(set(stamps)) == len(stamps)
+            assert set(stamps) <= {stamp_to_float(m.header.stamp) for m in p1.msgs()}
+            assert set(stamps) <= {stamp_to_float(m.header.stamp) for m in p2.msgs()}
+            # attacks from the device's address: right layout, a marker no genuine sample has
+            marker = (-32000, 0, 0, 0, 0)
+            evil = Authenticator(bytes(range(32)))
+            newest, echo = emu.guard.peer_newest or 0, emu.guard.echo
+            attacks = [proto.pack_sensor(emu.seq + 1, 0, marker, auth=evil, echo=echo),
+                       proto.pack_sensor(1, 0, marker),
+                       proto.pack_sensor(emu.seq - 3, 0, marker, auth=emu.auth, echo=echo),
+                       proto.pack_sensor(emu.seq - 5000, 0, marker, auth=emu.auth, echo=echo)]
+            n0 = len(js)
+            for data in attacks:
+                emu.sock.sendto(data, emu.bridge_addr)
+            fields = topics.BRIDGE_DIAGNOSTICS_FIELDS
+            counters = lambda: dict(zip(fields, link[-1][1].data)) if link else {}  # noqa: E731
+            assert h.spin_until(lambda: all(counters().get(k, 0) >= 1 for k in ("forged", "unsigned", "replayed",
+                                                                               "too_old")), 20), counters()
+            c = counters()
+            assert (c["forged"], c["unsigned"], c["replayed"], c["too_old"], c["authenticated"]) == (1, 1, 1, 1, 1.0)
+            assert all(abs(parse_joint_state(m)[1] - want_x) < 1e-9 for m in js.msgs()[n0:])  # marker never published
+            assert "datagrams refused by the link's authentication" in bridge.output()
+            assert newest >= 0
+    finally:
+        stop_all([bridge])
+        emu.close()
+
+
+def test_key_file_readable_by_others_is_refused_at_configure(tmp_path):
+    key = tmp_path / "daq.key"
+    key.write_text(open(os.environ["HYDRAULIC_ROS_DAQ_KEY"]).read())
+    os.chmod(key, 0o644)
+    r = run_tool(BRIDGE, ["--ros-args", "-p", "initial_state:=inactive", "-p", f"auth_key_file:={key}"], timeout=60)
+    assert r.returncode == 2, r.stderr
+    err = [ln for ln in error_lines(r.stderr) if ln.startswith("hardware_bridge: error:")]  # (and its ROS log lines)
+    assert len(err) == 1 and "accessible by group or others (mode 0644): chmod 600" in err[-1], r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_watchdog_zeroes_valve_when_commands_stop(rig):

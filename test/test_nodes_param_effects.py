@@ -17,6 +17,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 import rosutil  # noqa: F401 - isolated ROS_DOMAIN_ID
+from hydraulic_ros.drivers.auth import Authenticator
 from hydraulic_ros.control.runtime import ControllerCore, FrictionEstimate, FrictionEstimatorCore
 from hydraulic_ros.model.parameters import PARAMETER_NAMES, PlantParameters, load_parameters
 from hydraulic_ros.model.plant import XV
@@ -400,13 +401,25 @@ def test_hardware_bridge_every_writable_parameter_takes_effect(ctx):
     try:
         dev, loc = free_udp_ports(2)
         for name, value in (("device_host", "localhost"), ("device_port", dev), ("local_host", "127.0.0.1"),
-                            ("local_port", loc), ("publish_supply", False)):
+                            ("local_port", loc), ("publish_supply", False), ("auth_key_file", rosutil.ROS_ENV[
+                                "HYDRAULIC_ROS_DAQ_KEY"])):
             set_ok(node, name, value)
             checked.add(name)
         assert node.trigger_configure().name == "SUCCESS"
         assert node.driver.local_port == loc and node.driver.device_port == dev
         assert node.driver._device_addr == ("127.0.0.1", dev)  # localhost resolved
         assert node.sensors.pub_ps is None
+        assert node.driver.auth is not None and node.driver.auth.tag(b"x") == Authenticator(rosutil.DAQ_KEY).tag(b"x")
+    finally:
+        node.destroy_node()
+    node = hb_mod.HardwareBridge(context=ctx)  # allow_unauthenticated: protocol version 1, no key read
+    try:
+        dev, loc = free_udp_ports(2)
+        for name, value in (("device_port", dev), ("local_port", loc), ("auth_key_file", "/nonexistent.key"),
+                            ("allow_unauthenticated", True)):
+            set_ok(node, name, value)
+        assert node.trigger_configure().name == "SUCCESS" and node.driver.auth is None
+        checked.add("allow_unauthenticated")
     finally:
         node.destroy_node()
     drv = FakeDriver()

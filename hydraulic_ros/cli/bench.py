@@ -4,6 +4,7 @@
     hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
     hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
     hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
+    hydraulic-bench daq-auth [--json]  cost per datagram of the DAQ link's MAC and replay window (us)
 """
 from __future__ import annotations
 
@@ -81,7 +82,7 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms"])
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", "daq-auth"])
     ap.add_argument("--count", type=int, default=40, help="false-alarms: clean generator recordings (default 40)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
@@ -109,6 +110,10 @@ def main_impl(argv=None) -> int:
         if args.cpu_latency_us < -1:
             raise CliError("--cpu-latency-us must be >= -1")
         res = run_lockstep_benchmark(sim_seconds=args.duration or 8.0, cpu_latency_us=args.cpu_latency_us)
+    elif args.what == "daq-auth":
+        from ..drivers.auth import measure_cost
+
+        res = measure_cost()
     elif args.what == "false-alarms":
         from .bench_diagnose import run_false_alarm_study
 

@@ -20,14 +20,24 @@ the bridge's (much shorter) watchdog.
 
 A status request datagram (``HYDQ``) sent to the device port is answered with a
 JSON status (last applied command, counters, true state): tests use it to see
-what the valve really gets.
+what the valve really gets. It carries no command and is not authenticated.
 
+The link is authenticated (protocol version 2, ``auth.py``) with the key of
+``--key-file`` (default ``$HYDRAULIC_ROS_DAQ_KEY`` or
+``~/.config/hydraulic_ros/daq.key``; ``--make-key`` creates one, mode 0600):
+a command datagram moves the valve only if its MAC verifies, its sequence
+number is new and it echoes one of the emulator's recent sensor numbers;
+refusals are counted in the status (``refused``). ``--allow-unauthenticated``
+speaks version 1 without a MAC, with a warning.
+
+    device_emulator --make-key
     device_emulator --port 49152 --bridge-port 49153 --rate 1000 --position 0.05
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import socket
 import sys
@@ -37,7 +47,8 @@ from collections import deque
 
 import numpy as np
 
-from ..exceptions import IntegrationError
+from ..exceptions import AuthenticationError, IntegrationError
+from . import auth as au
 from . import protocol as proto
 from .calibration import Calibration, dac_to_volts, volts_to_counts
 from ..arguments import OneLineParser
@@ -49,12 +60,32 @@ RETRY_PERIOD = 0.1  # s, between attempts to step a failed simulator (with 0 V)
 
 
 class DeviceEmulator:
-    """Emulated DAQ unit. ``start()`` runs it in a thread, ``run()`` in the caller's."""
+    """Emulated DAQ unit over UDP (module docstring). ``start()`` runs it in a thread, ``run()`` in
+    the caller's.
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+        The emulated plant (default: the package configuration).
+    port, bridge_host, bridge_port, host :
+        Device UDP port to bind on ``host`` (0: any free one, see :attr:`port`) and where sensor
+        datagrams go.
+    rate : float
+        Sample rate, Hz (1..20000).
+    position : float
+        Initial piston position, m.
+    seed, noise :
+        White sensor noise (LVDT 5e-6 m, pressures 2e3 Pa, spool 5e-3 V) and its seed.
+    device_watchdog : float
+        s without a command datagram before the device drives 0 V (0: off).
+    key : bytes or None
+        Shared DAQ key: authenticated protocol version 2; None: version 1 without a MAC.
+    """
 
     def __init__(self, params=None, port: int = 0, bridge_host: str = "127.0.0.1", bridge_port: int = 49153,
                  rate: float = 1000.0, position: float = 0.05, calibration: Calibration | None = None,
                  seed: int = 1, noise: bool = True, device_watchdog: float = 0.5, host: str = "127.0.0.1",
-                 history: int = 4096):
+                 history: int = 4096, key: bytes | None = None):
         from ..model.parameters import load_parameters
         from ..sim.integrator import PlantSimulator
 
@@ -81,6 +112,7 @@ class DeviceEmulator:
         self.sock.setblocking(False)
         self.port = self.sock.getsockname()[1]
         self.seq = 0
+        self.samples_sent = 0
         self.u_applied = 0.0
         self.last_code: int | None = None
         self.last_flags = 0
@@ -95,6 +127,13 @@ class DeviceEmulator:
         self._thread: threading.Thread | None = None
         self.lock = threading.Lock()
         self.history: deque = deque(maxlen=history)  # (seq, true state copy, u applied)
+        self.set_key(key)
+        self.refused = {k: 0 for k in (*au.REFUSALS, au.OUT_OF_ORDER)}  # authentication refusals by kind
+
+    def set_key(self, key: bytes | None) -> None:
+        """Authenticate the link with ``key`` (a new session: new sequence numbers); None: version 1."""
+        self.auth = au.Authenticator(key) if key is not None else None
+        self.guard = au.LinkGuard(au.initial_sequence()) if key is not None else None
 
     # --- one tick ---------------------------------------------------------------
     def _drain(self, now: float) -> None:
@@ -112,7 +151,12 @@ class DeviceEmulator:
                     pass
                 continue
             try:
-                c = proto.unpack_command(data)
+                c = proto.unpack_command(data, auth=self.auth)
+                if self.guard is not None:
+                    self.guard.accept(c.seq, c.echo)
+            except AuthenticationError as exc:
+                self.refused[exc.kind] = self.refused.get(exc.kind, 0) + 1
+                continue
             except proto.ProtocolError:
                 self.rx_errors += 1
                 continue
@@ -143,12 +187,14 @@ class DeviceEmulator:
             if self.failed:
                 self.failed = False
                 print(f"device_emulator: simulator steps again at t = {self.sim.t:.6f} s", file=sys.stderr, flush=True)
-            self.seq = (self.seq + 1) & 0xFFFFFFFF
+            self.seq = self.guard.next_seq() if self.guard is not None else (self.seq + 1) & 0xFFFFFFFF
             self.history.append((self.seq, y.copy(), u))
             counts = self.counts_for(y)
             flags = (proto.SENSOR_FLAG_DEVICE_WATCHDOG if self.watchdog_tripped else 0) | \
                     (proto.SENSOR_FLAG_ESTOP if self.last_flags & proto.CMD_FLAG_ESTOP else 0)
-            data = proto.pack_sensor(self.seq, int(self.sim.t * 1e9), counts, flags)
+            data = proto.pack_sensor(self.seq, int(self.sim.t * 1e9), counts, flags, auth=self.auth,
+                                     echo=self.guard.echo if self.guard is not None else 0)
+            self.samples_sent += 1
         try:
             self.sock.sendto(data, self.bridge_addr)
         except OSError:
@@ -175,6 +221,7 @@ class DeviceEmulator:
         return {"seq": self.seq, "t": self.sim.t, "u_applied": self.u_applied, "dac_code": self.last_code,
                 "flags": self.last_flags, "commands": self.commands, "rx_errors": self.rx_errors,
                 "device_watchdog_tripped": self.watchdog_tripped, "overruns": self.overruns, "sim_failed": self.failed,
+                "authenticated": self.auth is not None, "refused": dict(self.refused),
                 "x_v": float(y[0]), "x_p": float(y[2]), "v_p": float(y[3]), "p1": float(y[4]), "p2": float(y[5]),
                 "p_supply": float(self.params["supply_pressure"])}
 
@@ -274,7 +321,15 @@ def main(argv=None) -> int:
     ap.add_argument("--device-watchdog", type=_float, default=0.5, help="device's own command watchdog, s, 0 = off (default 0.5)")
     ap.add_argument("--seed", type=int, default=1, help="noise seed (default 1)")
     ap.add_argument("--no-noise", action="store_true", help="send noise-free samples")
+    ap.add_argument("--key-file", default=None, help="shared DAQ key (hex, mode 0600; default "
+                    "$HYDRAULIC_ROS_DAQ_KEY or ~/.config/hydraulic_ros/daq.key)")
+    ap.add_argument("--make-key", nargs="?", const="", default=None, metavar="FILE",
+                    help="create a new random key file (default path as --key-file; kept if it exists) and exit")
+    ap.add_argument("--allow-unauthenticated", action="store_true",
+                    help="speak protocol version 1 without a MAC (an isolated link only; warns)")
     a = ap.parse_args(argv)
+    if a.make_key is not None:
+        return _make_key(a.make_key or a.key_file)
     if a.duration is not None and a.duration <= 0:
         ap.error("--duration must be > 0 s")
     if a.device_watchdog < 0:
@@ -286,6 +341,8 @@ def main(argv=None) -> int:
         emu = DeviceEmulator(params, port=a.port, bridge_host=a.bridge_host, bridge_port=a.bridge_port, rate=a.rate,
                              position=a.position, seed=a.seed, noise=not a.no_noise,
                              device_watchdog=a.device_watchdog, host=a.host)
+        key = None if a.allow_unauthenticated else au.load_key(a.key_file)
+        emu.set_key(key)
     except (ParameterError, ValueError, OSError) as exc:
         print(f"device_emulator: error: {exc}", file=sys.stderr)
         return 2
@@ -295,15 +352,36 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
-    print(f"device_emulator: port {emu.port}, sending to {a.bridge_host}:{a.bridge_port} at {a.rate:g} Hz", flush=True)
+    if key is None:
+        print("device_emulator: warning: UNAUTHENTICATED link (--allow-unauthenticated): anyone who can send UDP "
+              "to this port can move the valve", file=sys.stderr, flush=True)
+    print(f"device_emulator: port {emu.port}, sending to {a.bridge_host}:{a.bridge_port} at {a.rate:g} Hz"
+          f"{' (authenticated)' if key is not None else ''}", flush=True)
     try:
         emu.tick()  # compile/warm the kernels before the timed loop
         emu.run(a.duration)
     finally:
         emu.sock.close()
-    print(f"device_emulator: stopped after {emu.seq} samples, {emu.commands} commands, "
-          f"{emu.rx_errors} bad datagrams, {emu.overruns} overruns", flush=True)
+    print(f"device_emulator: stopped after {emu.samples_sent} samples, "
+          f"{emu.commands} commands, {emu.rx_errors} bad datagrams, refused {emu.refused}, {emu.overruns} overruns",
+          flush=True)
     return 0
+
+
+def _make_key(path: str | None) -> int:
+    """``--make-key``: a new key file, or keep a usable existing one; one line either way."""
+    path = os.path.expanduser(path or au.default_key_path())
+    try:
+        if os.path.exists(path):
+            au.load_key(path)
+            print(f"device_emulator: key file {path} exists: kept")
+            return 0
+        print(f"device_emulator: wrote a new key to {au.generate_key_file(path)} (mode 0600); give the bridge the "
+              "same file (parameter auth_key_file)")
+        return 0
+    except (AuthenticationError, OSError) as exc:
+        print(f"device_emulator: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

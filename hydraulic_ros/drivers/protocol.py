@@ -11,6 +11,12 @@ checks magic, version, length and ranges and raises :class:`ProtocolError`
   flags, one 12-bit DAC code for the valve (+-10 V).
 * status request/reply (emulator extension, for tests and diagnostics), magic
   ``HYDQ`` / ``HYDR``: the reply carries a UTF-8 JSON object.
+
+Two versions: **2** (authenticated, the default of the bridge and the emulator) has a 64-bit
+sequence number, an echo of the peer's newest sequence number and a trailing 16-byte MAC
+(``pack_*``/``unpack_*`` with ``auth=``, an :class:`~.auth.Authenticator`); **1** (no MAC, 32-bit
+sequence) only where a receiver is explicitly run unauthenticated. A version-1 datagram given to an
+authenticated receiver is refused as *unsigned*.
 """
 from __future__ import annotations
 
@@ -18,9 +24,10 @@ import json
 import struct
 from dataclasses import dataclass
 
-from ..exceptions import ProtocolError  # noqa: F401 - re-exported
+from ..exceptions import AuthenticationError, ProtocolError  # noqa: F401 - re-exported
 
-VERSION = 1
+VERSION = 1  # unauthenticated layout
+VERSION_AUTH = 2  # authenticated layout (drivers/auth.py)
 SENSOR_MAGIC = b"HYDS"
 COMMAND_MAGIC = b"HYDC"
 STATUS_REQUEST_MAGIC = b"HYDQ"
@@ -54,48 +61,93 @@ _SENSOR_HEADER = struct.Struct("<4sBBHIQ")  # magic, version, n_channels, flags,
 _COMMAND = struct.Struct("<4sBxHIQH")  # magic, version, pad, flags, seq, t_ns, dac code
 SENSOR_HEADER_SIZE = _SENSOR_HEADER.size  # 20
 COMMAND_SIZE = _COMMAND.size  # 22
+_SENSOR_HEADER_V2 = struct.Struct("<4sBBHQQQ")  # magic, version, n_channels, flags, seq, echo, t_ns
+_COMMAND_V2 = struct.Struct("<4sBxHQQQH")  # magic, version, pad, flags, seq, echo, t_ns, dac code
+SENSOR_HEADER_SIZE_V2 = _SENSOR_HEADER_V2.size  # 32
+COMMAND_SIZE_V2 = _COMMAND_V2.size + 16  # 50 with the MAC
 _U32 = 0xFFFFFFFF
 _U64 = 0xFFFFFFFFFFFFFFFF
 
 
 @dataclass(frozen=True)
 class SensorDatagram:
+    """One sensor datagram: ``seq`` (uint32 in version 1, uint64 in 2), device time ``t_ns`` (ns),
+    raw ADC ``counts``, status ``flags``; ``echo``: the newest command sequence number the device
+    accepted (version 2; 0 in version 1)."""
+
     seq: int
     t_ns: int
     counts: tuple[int, ...]
     flags: int = 0
+    echo: int = 0
 
 
 @dataclass(frozen=True)
 class CommandDatagram:
+    """One command datagram: ``seq``, bridge time ``t_ns`` (ns), valve ``dac_code`` (0..4095),
+    ``flags``; ``echo``: the newest sensor sequence number the bridge accepted (version 2)."""
+
     seq: int
     t_ns: int
     dac_code: int
     flags: int = 0
+    echo: int = 0
 
 
-def _check_header(seq: int, t_ns: int, flags: int) -> None:
-    if not 0 <= seq <= _U32:
-        raise ProtocolError(f"sequence {seq} outside uint32")
+def _check_header(seq: int, t_ns: int, flags: int, seq_max: int = _U32) -> None:
+    if not 0 <= seq <= seq_max:
+        raise ProtocolError(f"sequence {seq} outside uint{32 if seq_max == _U32 else 64}")
     if not 0 <= t_ns <= _U64:
         raise ProtocolError(f"timestamp {t_ns} outside uint64")
     if not 0 <= flags <= 0xFFFF:
         raise ProtocolError(f"flags {flags} outside uint16")
 
 
-def pack_sensor(seq: int, t_ns: int, counts, flags: int = 0) -> bytes:
+def pack_sensor(seq: int, t_ns: int, counts, flags: int = 0, auth=None, echo: int = 0) -> bytes:
+    """The sensor datagram's bytes: version 1, or with ``auth`` (an :class:`~.auth.Authenticator`)
+    version 2 with ``echo`` and the MAC."""
     counts = tuple(int(c) for c in counts)
-    _check_header(seq, t_ns, flags)
+    _check_header(seq, t_ns, flags, _U32 if auth is None else _U64)
     if not 1 <= len(counts) <= MAX_CHANNELS:
         raise ProtocolError(f"channel count {len(counts)} outside 1..{MAX_CHANNELS}")
     for c in counts:
         if not -32768 <= c <= 32767:
             raise ProtocolError(f"ADC count {c} outside int16")
-    head = _SENSOR_HEADER.pack(SENSOR_MAGIC, VERSION, len(counts), flags, seq, t_ns)
-    return head + struct.pack(f"<{len(counts)}h", *counts)
+    payload = struct.pack(f"<{len(counts)}h", *counts)
+    if auth is not None:
+        return auth.sign(_SENSOR_HEADER_V2.pack(SENSOR_MAGIC, VERSION_AUTH, len(counts), flags, seq, int(echo) & _U64,
+                                                t_ns) + payload)
+    return _SENSOR_HEADER.pack(SENSOR_MAGIC, VERSION, len(counts), flags, seq, t_ns) + payload
 
 
-def unpack_sensor(data: bytes, min_channels: int = N_CHANNELS) -> SensorDatagram:
+def _refuse_mixed(data: bytes, auth, what: str) -> None:
+    """A version-1 datagram at an authenticated receiver is unsigned; a version-2 one at an
+    unauthenticated receiver cannot be read."""
+    version = data[4] if len(data) > 4 else None
+    if auth is not None and version != VERSION_AUTH:
+        raise AuthenticationError(f"unsigned {what} datagram (version {version}); the link is authenticated",
+                                  kind="unsigned")
+    if auth is None and version == VERSION_AUTH:
+        raise ProtocolError(f"protocol version {VERSION_AUTH} (authenticated) {what} datagram, expected {VERSION}: "
+                            "the receiver runs unauthenticated")
+
+
+def unpack_sensor(data: bytes, min_channels: int = N_CHANNELS, auth=None) -> SensorDatagram:
+    """Parse and check a sensor datagram (``auth``: verify its MAC first, version 2 only). Raises
+    ProtocolError, or AuthenticationError for a forged or unsigned one."""
+    if len(data) >= 5 and data[:4] == SENSOR_MAGIC:
+        _refuse_mixed(data, auth, "sensor")
+    if auth is not None:
+        if data[:4] != SENSOR_MAGIC:
+            raise ProtocolError(f"bad magic {data[:4]!r}, expected {SENSOR_MAGIC!r}")
+        body = auth.verify(data)
+        if len(body) < SENSOR_HEADER_SIZE_V2:
+            raise ProtocolError(f"sensor datagram of {len(data)} bytes, shorter than the version-2 header")
+        _, _, n, flags, seq, echo, t_ns = _SENSOR_HEADER_V2.unpack_from(body)
+        if not min_channels <= n <= MAX_CHANNELS or len(body) != SENSOR_HEADER_SIZE_V2 + 2 * n:
+            raise ProtocolError(f"sensor datagram of {len(data)} bytes with {n} channels")
+        counts = struct.unpack_from(f"<{n}h", body, SENSOR_HEADER_SIZE_V2)
+        return SensorDatagram(seq=seq, t_ns=t_ns, counts=tuple(counts), flags=flags, echo=echo)
     if len(data) < SENSOR_HEADER_SIZE:
         raise ProtocolError(f"sensor datagram of {len(data)} bytes, shorter than the {SENSOR_HEADER_SIZE}-byte header")
     magic, version, n, flags, seq, t_ns = _SENSOR_HEADER.unpack_from(data)
@@ -114,14 +166,31 @@ def unpack_sensor(data: bytes, min_channels: int = N_CHANNELS) -> SensorDatagram
     return SensorDatagram(seq=seq, t_ns=t_ns, counts=tuple(counts), flags=flags)
 
 
-def pack_command(seq: int, t_ns: int, dac_code: int, flags: int = 0) -> bytes:
-    _check_header(seq, t_ns, flags)
+def pack_command(seq: int, t_ns: int, dac_code: int, flags: int = 0, auth=None, echo: int = 0) -> bytes:
+    """The command datagram's bytes: version 1, or with ``auth`` version 2 with ``echo`` and the MAC."""
+    _check_header(seq, t_ns, flags, _U32 if auth is None else _U64)
     if not 0 <= int(dac_code) <= DAC_MAX_CODE:
         raise ProtocolError(f"DAC code {dac_code} outside 0..{DAC_MAX_CODE}")
+    if auth is not None:
+        return auth.sign(_COMMAND_V2.pack(COMMAND_MAGIC, VERSION_AUTH, flags, seq, int(echo) & _U64, t_ns,
+                                          int(dac_code)))
     return _COMMAND.pack(COMMAND_MAGIC, VERSION, flags, seq, t_ns, int(dac_code))
 
 
-def unpack_command(data: bytes) -> CommandDatagram:
+def unpack_command(data: bytes, auth=None) -> CommandDatagram:
+    """Parse and check a command datagram (``auth``: verify its MAC first, version 2 only)."""
+    if len(data) >= 5 and data[:4] == COMMAND_MAGIC:
+        _refuse_mixed(data, auth, "command")
+    if auth is not None:
+        if data[:4] != COMMAND_MAGIC:
+            raise ProtocolError(f"bad magic {data[:4]!r}, expected {COMMAND_MAGIC!r}")
+        if len(data) != COMMAND_SIZE_V2:
+            raise ProtocolError(f"command datagram of {len(data)} bytes, expected {COMMAND_SIZE_V2}")
+        body = auth.verify(data)
+        _, _, flags, seq, echo, t_ns, code = _COMMAND_V2.unpack(body)
+        if code > DAC_MAX_CODE:
+            raise ProtocolError(f"DAC code {code} outside 0..{DAC_MAX_CODE}")
+        return CommandDatagram(seq=seq, t_ns=t_ns, dac_code=code, flags=flags, echo=echo)
     if len(data) != COMMAND_SIZE:
         raise ProtocolError(f"command datagram of {len(data)} bytes, expected {COMMAND_SIZE}")
     magic, version, flags, seq, t_ns, code = _COMMAND.unpack(data)

@@ -3,8 +3,12 @@
 A driver delivers calibrated samples (:class:`DaqSample`, SI units) and takes
 valve commands in volts; how bytes move is its own business. ``UdpDaqDriver``
 binds ``local_port`` on the local address, accepts sensor datagrams only from
-``(device_host, device_port)`` and sends command datagrams there. Bad or foreign
-datagrams are counted in :attr:`DriverStats`, never raised.
+``(device_host, device_port)`` and sends command datagrams there. With a ``key``
+it speaks the authenticated protocol (version 2, ``auth.py``): a sensor datagram
+is used only if its MAC verifies, its sequence number is new and its echo is one
+of the driver's recent command numbers. Bad, foreign, forged, unsigned, replayed
+and stale datagrams are counted in :attr:`DriverStats`, never raised, and never
+returned as a sample.
 """
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ import socket
 import time
 from dataclasses import dataclass
 
+from . import auth as au
 from . import protocol as proto
 from .calibration import Calibration, counts_to_volts, dac_to_volts, volts_to_dac
 
@@ -37,13 +42,25 @@ class DaqSample:
 
 @dataclass
 class DriverStats:
-    received: int = 0
-    rx_errors: int = 0  # datagrams refused by the protocol
+    """Counters of a driver (datagrams unless named otherwise); the bridge publishes them."""
+
+    received: int = 0  # sensor samples delivered
+    rx_errors: int = 0  # datagrams refused by the protocol (magic, version, length, ranges)
     rx_foreign: int = 0  # datagrams from another address than the device
     lost: int = 0  # gaps in the sequence numbers
     out_of_order: int = 0  # older than the last accepted (dropped)
     sent: int = 0
+    forged: int = 0  # MAC does not verify
+    unsigned: int = 0  # no MAC (protocol version 1) on an authenticated link
+    replayed: int = 0  # a sequence number seen before
+    too_old: int = 0  # older than the replay window (replayed or reordered beyond it)
+    unconfirmed: int = 0  # echo not one of our recent numbers (another session; the start-up round trip)
     last_error: str = ""
+    last_refusal: str = ""  # the last authentication refusal, one line
+
+    def refused(self) -> int:
+        """Datagrams refused by the authentication (forged + unsigned + replayed + too old)."""
+        return self.forged + self.unsigned + self.replayed + self.too_old
 
 
 def calibrate(dgram: proto.SensorDatagram, cal: Calibration, receive_time: float) -> DaqSample:
@@ -82,7 +99,9 @@ class UdpDaqDriver(DaqDriver):
     """DAQ over UDP (loopback or a dedicated Ethernet link)."""
 
     def __init__(self, device_host: str = "127.0.0.1", device_port: int = 49152, local_port: int = 49153,
-                 calibration: Calibration | None = None, local_host: str = "127.0.0.1"):
+                 calibration: Calibration | None = None, local_host: str = "127.0.0.1", key: bytes | None = None):
+        """``key``: the shared DAQ key (``auth.load_key``); None speaks protocol version 1 without
+        authentication (the bridge allows that only with ``allow_unauthenticated``)."""
         self.device_host = device_host
         self.device_port = int(device_port)
         self.local_port = int(local_port)
@@ -93,6 +112,8 @@ class UdpDaqDriver(DaqDriver):
         self._device_addr: tuple[str, int] | None = None
         self._last_seq: int | None = None
         self._tx_seq = 0
+        self.auth = au.Authenticator(key) if key is not None else None
+        self.guard = au.LinkGuard(au.initial_sequence()) if key is not None else None
 
     def open(self) -> None:
         """Bind the local port; raises OSError with a one-line message if that fails."""
@@ -140,11 +161,27 @@ class UdpDaqDriver(DaqDriver):
                 self.stats.rx_foreign += 1
                 continue
             try:
-                d = proto.unpack_sensor(data)
+                d = proto.unpack_sensor(data, auth=self.auth)
+            except proto.AuthenticationError as exc:
+                self._refused(exc)
+                continue
             except proto.ProtocolError as exc:
                 self.stats.rx_errors += 1
                 self.stats.last_error = str(exc)
                 continue
+            if self.guard is not None:
+                prev = self.guard.peer_newest
+                try:
+                    self.guard.accept(d.seq, d.echo)
+                except proto.AuthenticationError as exc:
+                    self._refused(exc)
+                    if exc.kind == au.UNCONFIRMED and self.stats.sent == 0:
+                        self.write_command(0.0, neutral=True)  # the start-up round trip: 0 V, echoing the device
+                    continue
+                if prev is not None:
+                    self.stats.lost += d.seq - prev - 1
+                self.stats.received += 1
+                return calibrate(d, self.calibration, now)
             if self._last_seq is not None:
                 if not proto.seq_newer(d.seq, self._last_seq):
                     self.stats.out_of_order += 1
@@ -154,6 +191,12 @@ class UdpDaqDriver(DaqDriver):
             self.stats.received += 1
             return calibrate(d, self.calibration, now)
 
+    def _refused(self, exc) -> None:
+        kind = getattr(exc, "kind", au.FORGED)
+        setattr(self.stats, kind, getattr(self.stats, kind) + 1)
+        if kind != au.OUT_OF_ORDER:
+            self.stats.last_refusal = f"{kind}: {exc}"
+
     def write_command(self, volts: float, neutral: bool = False, estop: bool = False) -> float:
         if self._sock is None:
             raise RuntimeError("driver is not open")
@@ -162,8 +205,12 @@ class UdpDaqDriver(DaqDriver):
         neutral = neutral or estop or volts == 0.0
         code = volts_to_dac(volts)
         flags = (proto.CMD_FLAG_NEUTRAL if neutral else 0) | (proto.CMD_FLAG_ESTOP if estop else 0)
-        self._tx_seq = (self._tx_seq + 1) & 0xFFFFFFFF
-        data = proto.pack_command(self._tx_seq, time.monotonic_ns(), code, flags)
+        if self.guard is not None:
+            data = proto.pack_command(self.guard.next_seq(), time.monotonic_ns(), code, flags, auth=self.auth,
+                                      echo=self.guard.echo)
+        else:
+            self._tx_seq = (self._tx_seq + 1) & 0xFFFFFFFF
+            data = proto.pack_command(self._tx_seq, time.monotonic_ns(), code, flags)
         try:
             self._sock.sendto(data, self._device_addr)
             self.stats.sent += 1

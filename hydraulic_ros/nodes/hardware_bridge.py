@@ -6,8 +6,10 @@ ros2 CLI is not installed):
 
 * **unconfigured** (start): no transport, no sensor topics. The transport and
   calibration parameters may be changed here.
-* **configure** opens the transport (binds ``local_port``; a failure is logged
-  and the transition fails) and starts the reader thread.
+* **configure** reads the DAQ key (``auth_key_file``; a missing key, or a file
+  readable by group or others, fails the transition with one line), opens the
+  transport (binds ``local_port``; a failure is logged and the transition
+  fails) and starts the reader thread.
 * **inactive**: sensors publish (``joint_states``, the chamber and supply
   pressures, one stamp per sample); the valve is held at 0 V.
 * **activate**: valve commands from ``valve_command`` pass through
@@ -22,6 +24,13 @@ ros2 CLI is not installed):
   ``ramp_in_time`` > 0) the reset re-activates it with the ramp-in. A reset
   works whatever the controller is commanding at that moment: it never moves
   the valve.
+
+The DAQ link is authenticated (``drivers/auth.py``, ``docs/udp_protocol.md``):
+forged, unsigned, replayed and too-old datagrams are refused, never published
+and never reach the valve; they are counted on ``bridge_diagnostics``
+(``topics.BRIDGE_DIAGNOSTICS_FIELDS``, 1 Hz) and logged at most once a second.
+``allow_unauthenticated: true`` speaks protocol version 1 without a MAC, with a
+warning at start.
 
 The reader thread re-evaluates the safety state every sample, so a watchdog
 trip reaches the valve within one sample period, and re-sends the current
@@ -39,18 +48,20 @@ import threading
 import time
 
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from .. import topics
+from ..drivers.auth import default_key_path, load_key
 from ..drivers.calibration import (PISTON_LVDT_GAIN, PISTON_LVDT_OFFSET, PRESSURE_FULL_SCALE, SHUNT_RESISTANCE,
                                    Calibration)
 from ..drivers.protocol import SENSOR_FLAG_DEVICE_WATCHDOG
 from ..drivers.safety import BridgeSafety, SafetyConfig
 from ..drivers.transport import DaqDriver, UdpDaqDriver
-from ..exceptions import NodeStartupError
+from ..exceptions import AuthenticationError, NodeStartupError
+from .cdr import serialize_float64_multiarray
 from .messages import SensorSamplePublisher
 from .param_table import Param, ParamTable
-from .qos import COMMAND_QOS, ESTOP_QOS
+from .qos import COMMAND_QOS, ESTOP_QOS, STATUS_QOS
 from .realtime import apply_realtime_from_env
 from .spin import run_node
 
@@ -66,6 +77,10 @@ PARAMS = ParamTable(
     Param("local_host", str, "127.0.0.1", "local address to bind for sensor datagrams", unconfigured_only=True),
     Param("local_port", int, 49153, "local UDP port for sensor datagrams", low=1, high=65535, unconfigured_only=True),
     Param("publish_supply", bool, True, "publish the supply transducer (supply/pressure)", unconfigured_only=True),
+    Param("auth_key_file", str, "", "shared DAQ key file (hex, mode 0600; drivers/auth.py); empty: "
+          "$HYDRAULIC_ROS_DAQ_KEY or ~/.config/hydraulic_ros/daq.key", unconfigured_only=True),
+    Param("allow_unauthenticated", bool, False, "speak the DAQ protocol version 1 without a MAC (an isolated link "
+          "only: anyone who can send UDP to the bridge could fake sensor data); warns at start", unconfigured_only=True),
     Param("keepalive_period", float, 0.02, "re-send the current output at least this often", "s", low=1e-3, high=1.0),
     Param("initial_state", str, "unconfigured", "lifecycle state the bridge takes by itself at start-up",
           choices=INITIAL_STATES, read_only=True),
@@ -112,6 +127,30 @@ def build_calibration(v) -> Calibration:
 
 
 class HardwareBridge(LifecycleNode):
+    """The DAQ unit <-> ROS 2 graph bridge, a lifecycle node with ros2_control's hardware semantics.
+
+    Publishes ``joint_states`` (piston x_p m, spool x_v V), ``chamber_1/pressure``,
+    ``chamber_2/pressure``, ``supply/pressure`` (Pa gauge; one stamp per sample, configured only) and
+    ``bridge_diagnostics`` (the DAQ link's counters, 1 Hz); subscribes to ``valve_command`` (V),
+    ``estop`` and ``estop_reset`` (std_msgs/Bool).
+
+    Parameters
+    ----------
+    driver : DaqDriver, optional
+        A driver to use instead of the UDP one (tests).
+    **node_kwargs
+        Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``, ``parameter_overrides``, ...).
+
+    Notes
+    -----
+    ROS parameters: :data:`PARAMS` (DAQ address and ports, the key file and ``allow_unauthenticated``
+    read at configure; watchdog, sensor timeout, soft limits in m, ramp-in in s; the calibration).
+    Lifecycle: unconfigured (no transport) -> configure (key, transport, reader thread; sensors
+    publish, 0 V) -> activate (commands pass through
+    :class:`~hydraulic_ros.drivers.safety.BridgeSafety`) -> deactivate (0 V) -> cleanup / shutdown
+    (0 V, transport closed). SIGINT/SIGTERM send 0 V three times before the process exits.
+    """
+
     PROGRAM = "hardware_bridge"
 
     def __init__(self, driver: DaqDriver | None = None, **node_kwargs):
@@ -133,7 +172,9 @@ class HardwareBridge(LifecycleNode):
         self._faults: tuple[str, ...] = ()
         self._device_wd = False
         self._rx_errors_logged = 0
+        self._refusals_logged = 0
         self.samples = 0
+        self.pub_link = self.create_publisher(Float64MultiArray, topics.BRIDGE_DIAGNOSTICS, STATUS_QOS)
         self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command, COMMAND_QOS)
         self.create_subscription(Bool, topics.ESTOP, self._on_estop, ESTOP_QOS)
         self.create_subscription(Bool, topics.ESTOP_RESET, self._on_estop_reset, ESTOP_QOS)
@@ -175,8 +216,19 @@ class HardwareBridge(LifecycleNode):
     # --- lifecycle --------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
         v = self.value
+        key = None
+        if not v["allow_unauthenticated"] and self._injected_driver is None:
+            try:
+                key = load_key(v["auth_key_file"] or None)
+            except AuthenticationError as exc:
+                self._failure = str(exc)
+                self.get_logger().error(f"configure failed: {exc}")
+                return TransitionCallbackReturn.FAILURE
+        elif v["allow_unauthenticated"]:
+            self.get_logger().warning("DAQ link UNAUTHENTICATED (allow_unauthenticated): protocol version 1 without a "
+                                      "MAC; anyone who can send UDP to local_port can fake sensor data")
         drv = self._injected_driver or UdpDaqDriver(v["device_host"], v["device_port"], v["local_port"],
-                                                    self.calibration, local_host=v["local_host"])
+                                                    self.calibration, local_host=v["local_host"], key=key)
         try:
             drv.open()
         except OSError as exc:
@@ -189,8 +241,9 @@ class HardwareBridge(LifecycleNode):
         self._stop.clear()
         self._thread = threading.Thread(target=self._reader, name="daq_reader", daemon=True)
         self._thread.start()
+        auth = f"authenticated, key {v['auth_key_file'] or default_key_path()}" if key is not None else "unauthenticated"
         self.get_logger().info(f"configured: DAQ {v['device_host']}:{v['device_port']}, listening on "
-                               f"{v['local_host']}:{v['local_port']}; inactive: sensors publish, valve at 0 V")
+                               f"{v['local_host']}:{v['local_port']} ({auth}); inactive: sensors publish, valve at 0 V")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -323,11 +376,27 @@ class HardwareBridge(LifecycleNode):
                 self._check_sample(s)
             if now - t_stats > 1.0:
                 t_stats = now
-                st = drv.stats
-                if st.rx_errors > self._rx_errors_logged:
-                    self.get_logger().warning(f"{st.rx_errors - self._rx_errors_logged} bad datagrams refused "
-                                              f"(last: {st.last_error})")
-                    self._rx_errors_logged = st.rx_errors
+                self._link_report(drv)
+
+    def _link_report(self, drv) -> None:
+        """Once a second: the link's counters on ``bridge_diagnostics``, and one log line per kind of
+        refusal that grew (throttled by construction)."""
+        st = drv.stats
+        if st.rx_errors > self._rx_errors_logged:
+            self.get_logger().warning(f"{st.rx_errors - self._rx_errors_logged} bad datagrams refused "
+                                      f"(last: {st.last_error})")
+            self._rx_errors_logged = st.rx_errors
+        if st.refused() > self._refusals_logged:
+            self.get_logger().warning(f"{st.refused() - self._refusals_logged} datagrams refused by the link's "
+                                      f"authentication (forged {st.forged}, unsigned {st.unsigned}, replayed "
+                                      f"{st.replayed}, too old {st.too_old} in all; last: {st.last_refusal})")
+            self._refusals_logged = st.refused()
+        values = [float(getattr(st, f)) for f in topics.BRIDGE_DIAGNOSTICS_FIELDS[:-1]]
+        values.append(1.0 if getattr(drv, "auth", None) is not None else 0.0)
+        try:
+            self.pub_link.publish(serialize_float64_multiarray(values))
+        except Exception:  # noqa: BLE001 - context shut down by a signal
+            pass
 
     def _check_sample(self, s) -> None:
         if s.faults != self._faults:

@@ -31,6 +31,7 @@ see an incompatible subscription: one warning, delivery unaffected).
 | :data:`SETPOINT_LATCHED_QOS` | reliable | transient local | 1 | the ``setpoint`` tool's publisher; the late-join subscription |
 | :data:`TRAJECTORY_QOS` | reliable | volatile | 64 | setpoint trajectory (samples come ahead of their stamps, in bursts) |
 | :data:`ESTOP_QOS` | reliable | volatile | 10 | e-stop and e-stop reset |
+| :data:`STATUS_QOS` | reliable | volatile | 10 | ``bridge_diagnostics`` (1 Hz) |
 | :data:`CLOCK_QOS` | best effort | volatile | 1 | ``/clock`` as rclpy's TimeSource subscribes to it |
 """
 from __future__ import annotations
@@ -61,6 +62,7 @@ SETPOINT_QOS = _profile(True, 1)
 SETPOINT_LATCHED_QOS = _profile(True, 1, transient_local=True)
 TRAJECTORY_QOS = _profile(True, 64)  # samples come ahead of their stamps, several at once after a skipped tick
 ESTOP_QOS = _profile(True, 10)
+STATUS_QOS = _profile(True, 10)  # bridge_diagnostics (1 Hz counters)
 # what rclpy's TimeSource subscribes with. (Reliable /clock was tried: a lost sample held every later
 # one back until the writer's heartbeat repaired it, stalling `setpoint sine` for ~250 ms.)
 CLOCK_QOS = _profile(False, 1)
