@@ -163,8 +163,7 @@ def run_lockstep_benchmark(sim_seconds: float = 8.0, cpu_latency_us: int = 0) ->
     from .graph_demo import LockstepGraph
 
     with LockstepGraph(low_latency=cpu_latency_us >= 0) as g:
-        g.setpoint(["step", "--target", "0.07"])
-        g.spin_for(0.3)
+        g.setpoint(["step", "--target", "0.07"])  # exits once the controller acknowledged it
         g.run_to(0.5)
         t0 = time.monotonic()
         g.run_to(0.5 + sim_seconds)

@@ -163,8 +163,7 @@ def _run_references(g: LockstepGraph, t0: float) -> tuple[float, float]:
     g.run_to(t0 + STEP_DURATION)
     sine = g.start_sine(["--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
                          repr(SINE["phase"]), "--offset", repr(SINE_OFFSET), "--duration", repr(SINE_DURATION),
-                         "--rate", "1000"])
-    g.spin_for(0.2)
+                         "--rate", "1000"])  # returns once the controller acknowledged its first samples
     t_end = t0 + STEP_DURATION + SINE_DURATION
     g.run_to(t_end)
     sine.stop()  # its sine has ended (the trajectory times out at the controller): no more setpoints from it

@@ -49,7 +49,7 @@ from ..topics import label_stamp
 from .common import OneLineParser
 from .processes import start_module, stop_all
 
-SINE_START_TIMEOUT = 60.0  # s for a setpoint sine process to start, match (its --wait: 15 s, twice) and publish
+START_TIMEOUT = 120.0  # s for a process to complete its start handshake before the run fails (one line; never retried)
 
 STEP = 0.02
 SINE = dict(amplitude=0.02, omega=0.5, phase=math.pi / 4)
@@ -172,7 +172,7 @@ class LockstepGraph:
         from std_msgs.msg import Float64, Float64MultiArray
 
         from .. import topics
-        from ..nodes.qos import CLOCK_QOS, TRAJECTORY_QOS, LatchedInput
+        from ..nodes.qos import CLOCK_QOS, SETPOINT_LATCHED_QOS, reader_matched
 
         self.log_dir = log_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
         self.timeout = timeout
@@ -183,7 +183,6 @@ class LockstepGraph:
         self.p1: dict = {}
         self.p2: dict = {}
         self.diag: dict = {}
-        self.setpoints_seen: list = []
         self.clock = 0.0
         self.last_key = None
         self.running_wall_s = 0.0  # wall time spent inside run_to (simulation running), for the speed figure
@@ -211,17 +210,10 @@ class LockstepGraph:
                 self.node.create_subscription(FluidPressure, topic, _pressure_recorder(store), deep, raw=True)
             self.node.create_subscription(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, self._on_diag, deep, raw=True)
             self.node.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, CLOCK_QOS)
-            self._setpoint_input = LatchedInput(self.node, Float64, topics.SETPOINT, lambda m: self.setpoints_seen.append(m.data))
-            # a default-QoS publisher (what ros2 topic pub offers): hold() without starting a process
-            # (its incompatible-QoS event against the controller's transient-local late-join reader is
-            # expected, nodes/qos.py, and not logged)
-            from rclpy.event_handler import PublisherEventCallbacks
-
-            self._pub_setpoint = self.node.create_publisher(
-                Float64, topics.SETPOINT, 10, event_callbacks=PublisherEventCallbacks(incompatible_qos=lambda e: None))
-            self.trajectory_samples = 0  # setpoint_trajectory messages heard (a setpoint sine has started)
-            self.node.create_subscription(Float64MultiArray, topics.SETPOINT_TRAJECTORY, self._on_trajectory,
-                                          TRAJECTORY_QOS, raw=True)
+            # hold() publishes setpoints itself, transient local as `setpoint step` does: the controller opens a
+            # transient-local reader for this publisher (qos.LatchedInput) and keeps it until its first sample,
+            # so the start handshake below cannot be missed
+            self._pub_setpoint = self.node.create_publisher(Float64, topics.SETPOINT, SETPOINT_LATCHED_QOS)
             # without the friction_estimator node (the controller owns its estimator; that node only
             # serves plots and recordings) plant_sim advances on the command alone
             pp = {"clock_mode": "lockstep", "run_until": 0.0, **({} if with_estimator else
@@ -237,12 +229,16 @@ class LockstepGraph:
                                  and n.count_subscribers(topics.FRICTION_ESTIMATE) >= with_estimator
                                  and n.count_subscribers(topics.VALVE_COMMAND) >= 1
                                  and n.count_publishers(topics.VALVE_COMMAND) >= 1
-                                 and n.count_subscribers(topics.SETPOINT) >= 2
-                                 and self._pub_setpoint.get_subscription_count() >= 2
                                  and n.count_publishers(topics.FRICTION_ESTIMATE) >= with_estimator, timeout)
             if not ok:
                 raise GraphError("graph did not come up: " + self._died())
-            self.spin_for(0.5)  # let the nodes see each other too
+            # the setpoint handshake: the controller has discovered this publisher (its transient-local reader
+            # for it is matched). Then its volatile reader is matched too (both are matched when its participant
+            # discovers the writer), so every later hold() is delivered; the first reaches the transient-local one
+            if not self.spin_until(lambda: reader_matched(n, self._pub_setpoint, durability=SETPOINT_LATCHED_QOS.durability),
+                                   timeout):
+                raise GraphError("smc_controller did not open its transient-local setpoint reader: " + self._died())
+            self.spin_for(0.5)  # plant_sim's first sample may still be lost if sent now (it is re-sent, and counted)
         except BaseException:
             self.close()
             raise
@@ -265,9 +261,6 @@ class LockstepGraph:
             self.diag[k] = list(data)
             if self.last_key is None or k > self.last_key:
                 self.last_key = k
-
-    def _on_trajectory(self, b) -> None:
-        self.trajectory_samples += 1
 
     def _on_clock(self, m) -> None:
         self.clock = max(self.clock, m.clock.sec + m.clock.nanosec * 1e-9)
@@ -319,32 +312,32 @@ class LockstepGraph:
         self.running_wall_s += time.monotonic() - t0
         self.spin_for(0.05)
 
-    def hold(self, x: float, timeout: float = 10.0) -> None:
+    def hold(self, x: float, timeout: float = START_TIMEOUT) -> None:
         """Publish the setpoint ``x`` [m] from the recorder node (what ``setpoint step`` does, without
-        starting a process) and wait until it is heard on the topic."""
+        starting a process) and wait until the controller has acknowledged it (reliable: it is in the
+        controller's reader before the next sample exists; the handshake of ``__init__`` made sure the
+        controller's readers are matched to this publisher). Raises GraphError otherwise."""
+        from rclpy.duration import Duration
         from std_msgs.msg import Float64
 
-        n0 = len(self.setpoints_seen)
         self._pub_setpoint.publish(Float64(data=float(x)))
-        if not self.spin_until(lambda: len(self.setpoints_seen) > n0, timeout):
-            raise GraphError(f"setpoint {x:g} m was not heard on the topic within {timeout:g} s")
-        self.spin_for(0.1)  # the controller's subscription (reliable) has it too
+        if not self._pub_setpoint.wait_for_all_acked(Duration(seconds=timeout)):
+            raise GraphError(f"setpoint {x:g} m was not acknowledged by smc_controller within {timeout:g} s")
 
-    def start_sine(self, args, timeout: float = SINE_START_TIMEOUT, tries: int = 2):
-        """Start ``setpoint sine ARGS`` on sim time and wait until its first setpoint and trajectory
-        sample are heard; a process that has published nothing after ``timeout`` s is stopped and
-        started again, ``tries`` times in all (measured: 3 of 12 close-the-loop cycles on a machine at
-        load 4.6 heard nothing within 30 s). Returns the process; raises GraphError after the last try."""
-        n0, t0 = len(self.setpoints_seen), self.trajectory_samples
-        for attempt in range(1, tries + 1):
-            sine = self.setpoint(["sine", *args], sim_time=True, wait=False)
-            if self.spin_until(lambda: len(self.setpoints_seen) > n0 and self.trajectory_samples > t0, timeout):
-                return sine
-            sine.stop()
-            print(f"[graph] setpoint sine: nothing reached the controller within {timeout:g} s"
-                  + ("; starting it again" if attempt < tries else ""), file=sys.stderr)
+    def start_sine(self, args, timeout: float = START_TIMEOUT):
+        """Start ``setpoint sine ARGS`` on sim time and wait for its start handshake: the controller's
+        transient-local trajectory reader acknowledged the first samples (``nodes/setpoint.py``), which
+        the process logs (:data:`~hydraulic_ros.nodes.setpoint.SINE_STARTED`). One try: a process that
+        exits, or has not completed the handshake after ``timeout`` s, fails the run (GraphError naming
+        its last line). Returns the process."""
+        from ..nodes.setpoint import SINE_STARTED
+
+        sine = self.setpoint(["sine", *args], sim_time=True, wait=False)
+        if sine.wait_for_output(SINE_STARTED, timeout):
+            return sine
         out = sine.output().strip().splitlines()
-        raise GraphError(f"setpoint sine published nothing in {tries} tries of {timeout:g} s"
+        sine.stop()
+        raise GraphError(f"setpoint sine did not complete its start handshake within {timeout:g} s"
                          + (f": {out[-1]}" if out else " (it printed nothing; logs in the log folder)"))
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
@@ -462,12 +455,10 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
     offset = target - SINE["amplitude"] * math.sin(SINE["phase"])
     with LockstepGraph(log_dir, plant_params={"initial_position": start}, params_file=params_file,
                        low_latency=low_latency) as g:
-        g.setpoint(["step", "--target", repr(target)])
-        g.spin_for(0.3)
+        g.setpoint(["step", "--target", repr(target)])  # exits once the controller acknowledged it
         g.run_to(step_duration)
         g.start_sine(["--amplitude", repr(SINE["amplitude"]), "--omega", repr(SINE["omega"]), "--phase",
                       repr(SINE["phase"]), "--offset", repr(offset), "--duration", repr(sine_duration), "--rate", "1000"])
-        g.spin_for(0.3)
         g.run_to(step_duration + sine_duration)
         t, x, sp, u = g.series()
         running_wall_s = g.running_wall_s

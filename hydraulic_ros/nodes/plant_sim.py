@@ -221,6 +221,7 @@ class PlantSim(Node):
         self._stamp_key = (0, 0)
         self._t_published = 0.0
         self._pace_ref = None  # (wall monotonic s, simulated s) the lockstep_max_speed pace counts from
+        self.resends = 0  # lockstep samples published again because no answer came (logged)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.clock_mode == "lockstep":
@@ -405,6 +406,10 @@ class PlantSim(Node):
             # best-effort sample (or its estimate) lost: same sample again (the state has not moved)
             self._publish_sample(*self._stamp_key, self._last_meas, resend=True)
             self._t_published = time.monotonic()
+            self.resends += 1
+            self.get_logger().warning(f"lockstep: sample at t = {self._sim_time():.3f} s re-sent ({self.resends} in all): "
+                                      f"no answer within {self.value('lockstep_resend_timeout'):g} s",
+                                      throttle_duration_sec=1.0)
 
     # --- realtime -----------------------------------------------------------------------------
     def _realtime_loop(self) -> None:

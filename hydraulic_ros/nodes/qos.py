@@ -29,14 +29,13 @@ see an incompatible subscription: one warning, delivery unaffected).
 | :data:`COMMAND_QOS` | reliable | volatile | 10 | valve command (lockstep counts on every command arriving) |
 | :data:`SETPOINT_QOS` | reliable | volatile | 1 | setpoint subscriptions (any publisher) |
 | :data:`SETPOINT_LATCHED_QOS` | reliable | transient local | 1 | the ``setpoint`` tool's publisher; the late-join subscription |
-| :data:`TRAJECTORY_QOS` | reliable | volatile | 64 | setpoint trajectory (samples come ahead of their stamps, in bursts) |
+| :data:`TRAJECTORY_QOS` | reliable | volatile | 64 | setpoint trajectory subscriptions that hear any publisher (samples come ahead of their stamps, in bursts) |
+| :data:`TRAJECTORY_LATCHED_QOS` | reliable | transient local | 64 | ``setpoint sine``'s trajectory publisher; the controller's second trajectory subscription, which gets its first samples whatever the order of discovery |
 | :data:`ESTOP_QOS` | reliable | volatile | 10 | e-stop and e-stop reset |
 | :data:`STATUS_QOS` | reliable | volatile | 10 | ``bridge_diagnostics`` (1 Hz) |
 | :data:`CLOCK_QOS` | best effort | volatile | 1 | ``/clock`` as rclpy's TimeSource subscribes to it |
 """
 from __future__ import annotations
-
-import time
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -61,14 +60,15 @@ COMMAND_QOS = _profile(True, 10)
 SETPOINT_QOS = _profile(True, 1)
 SETPOINT_LATCHED_QOS = _profile(True, 1, transient_local=True)
 TRAJECTORY_QOS = _profile(True, 64)  # samples come ahead of their stamps, several at once after a skipped tick
+# the start handshake of `setpoint sine` (setpoint.py): its transient-local writer waits until the controller's
+# transient-local reader of this profile has acknowledged the first samples. A volatile reader cannot prove that: one
+# that discovers the writer after the writer discovered it acknowledges, and drops, what was sent before
+TRAJECTORY_LATCHED_QOS = _profile(True, 64, transient_local=True)
 ESTOP_QOS = _profile(True, 10)
 STATUS_QOS = _profile(True, 10)  # bridge_diagnostics (1 Hz counters)
 # what rclpy's TimeSource subscribes with. (Reliable /clock was tried: a lost sample held every later
 # one back until the writer's heartbeat repaired it, stalling `setpoint sine` for ~250 ms.)
 CLOCK_QOS = _profile(False, 1)
-
-LATE_JOIN_WINDOW = 5.0  # s, how long LatchedInput keeps its transient-local subscription
-
 
 class LatchedInput:
     """A setpoint-like input that hears every publisher and the last sample of transient-local ones.
@@ -76,25 +76,35 @@ class LatchedInput:
     One reliable volatile subscription for the node's life. A 10 Hz (wall) look at the graph: for every
     transient-local publisher of the topic not seen before, a transient-local subscription is created
     that receives that publisher's last sample (what it published before the volatile subscription
-    was matched, or before this node existed), then is removed after its first sample or
-    ``history_timeout``. Its sample is used only if the volatile subscription delivered nothing since
-    it was created (the same sample reaches both; an older one never overrides a live one). Where no
-    transient-local publisher exists, default-QoS publishers never meet an incompatible
-    subscription; its incompatible-QoS events are not logged.
+    was matched, or before this node existed). It is removed after its first sample, or once the
+    publishers it was opened for have left the graph; never on a timer, so a publisher that waits until
+    it sees this subscription matched and then publishes (``setpoint step``, the lockstep driver's
+    ``hold``) is certain to be heard: the start handshake. Its sample is used only if the volatile
+    subscription delivered nothing since it was created (the same sample reaches both; an older one
+    never overrides a live one). Where no transient-local publisher exists, default-QoS publishers
+    never meet an incompatible subscription; its incompatible-QoS events are not logged.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node the subscriptions belong to.
+    msg_type, topic :
+        Message type and (relative) topic name.
+    callback : callable
+        Called with each message used.
     """
 
-    def __init__(self, node, msg_type, topic: str, callback, history_timeout: float = 2.0):
+    def __init__(self, node, msg_type, topic: str, callback):
         from rclpy.clock import Clock, ClockType
 
         self._node, self._type, self._callback = node, msg_type, callback
-        self._timeout = history_timeout
         self.subscription = node.create_subscription(msg_type, topic, self._on_live, SETPOINT_QOS)
         self._topic = self.subscription.topic_name  # resolved
         self.live_samples = 0
         self.history_samples = 0
         self._seen: set = set()  # endpoint gids of the transient-local publishers handled
         self._late = None
-        self._late_end = 0.0
+        self._open_for: set = set()  # gids of the publishers the transient-local subscription was opened for
         self._live_at_open = 0
         self._late_done = False
         self._count = 0  # publishers of the topic at the last look
@@ -121,9 +131,12 @@ class LatchedInput:
         from rclpy.event_handler import SubscriptionEventCallbacks
 
         if self._late is not None:  # removed from the timer, never from inside its own callback
-            if self._late_done or time.monotonic() > self._late_end:
-                self._node.destroy_subscription(self._late)
-                self._late = None
+            if not self._late_done:
+                present = {tuple(i.endpoint_gid) for i in self._node.get_publishers_info_by_topic(self._topic)}
+                if present & self._open_for:
+                    return  # still waiting for the sample of a publisher that is there
+            self._node.destroy_subscription(self._late)
+            self._late = None
             return
         # the publisher count first (4 us): the full query (~100 us, in the 1 kHz controller's thread)
         # only when it changed
@@ -135,8 +148,21 @@ class LatchedInput:
                if i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL} - self._seen
         if new:
             self._seen |= new
+            self._open_for = new
             self._live_at_open, self._late_done = self.live_samples, False
-            self._late_end = time.monotonic() + self._timeout
             self._late = self._node.create_subscription(
                 self._type, self._topic, self._on_history, SETPOINT_LATCHED_QOS,
                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _e: None))
+
+
+def reader_matched(node, publisher, reader_node: str = "smc_controller", durability=None) -> bool:
+    """True when ``reader_node`` has a subscription to ``publisher``'s topic (of ``durability``, if
+    given) and every subscription discovered so far is matched to ``publisher`` (writer side).
+
+    The first half of the start handshake (``setpoint``, the lockstep driver's ``hold``): wait for it
+    with a transient-local reader, publish, then ``publisher.wait_for_all_acked``. A transient-local
+    reader that the writer has matched gets the sample whatever the order of discovery, and its
+    acknowledgement means it has it."""
+    infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    return publisher.get_subscription_count() >= len(infos) and any(
+        i.node_name == reader_node and (durability is None or i.qos_profile.durability == durability) for i in infos)

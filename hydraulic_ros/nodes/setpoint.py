@@ -43,7 +43,7 @@ from ..arguments import OneLineParser
 from ..topics import SETPOINT_TRAJECTORY  # std_msgs/Float64MultiArray [x_d, x_d1, x_d2, x_d3]
 
 ERR = 2
-MATCH_GRACE = 0.25  # s between seeing the subscribers and the first sample
+SINE_STARTED = "sine started"  # the log line once the controller acknowledged the first samples (LockstepGraph waits for it)
 TRAJECTORY_STEP = 0.01  # s between setpoint_trajectory samples (the controller keeps 128: > (lead + timeout) / step)
 
 
@@ -145,7 +145,7 @@ def _run(opts, stroke: float, ros_argv) -> int:
     from ..topics import stamp_label
     from .cdr import serialize_float64_multiarray
     from .messages import float_to_stamp, parse_joint_state, stamp_to_float
-    from .qos import CLOCK_QOS, SENSOR_QOS, SETPOINT_LATCHED_QOS, TRAJECTORY_QOS
+    from .qos import CLOCK_QOS, SENSOR_QOS, SETPOINT_LATCHED_QOS, TRAJECTORY_LATCHED_QOS, reader_matched
 
     try:
         rclpy.init(args=ros_argv)
@@ -165,29 +165,14 @@ def _run(opts, stroke: float, ros_argv) -> int:
         return pred()
 
     try:
-        def matched(p=pub) -> bool:
-            # the recorder of a test may match first: wait for smc_controller's reader, and for every
-            # subscriber discovered so far
-            infos = node.get_subscriptions_info_by_topic(p.topic_name)
-            n = p.get_subscription_count()
-            return n > 0 and n >= len(infos) and any(i.node_name == "smc_controller" for i in infos)
+        def controller_reader(p, durability=None) -> bool:
+            return reader_matched(node, p, durability=durability)
 
-        def history_matched() -> bool:
-            # the controller's transient-local reader for this publisher (qos.LatchedInput): it gets the
-            # sample whatever the order of discovery on the two sides
-            infos = node.get_subscriptions_info_by_topic(pub.topic_name)
-            return pub.get_subscription_count() >= len(infos) and any(
-                i.node_name == "smc_controller" and i.qos_profile.durability == SETPOINT_LATCHED_QOS.durability
-                for i in infos)
-
-        spin_until(matched, opts.wait)
-        if not spin_until(lambda: pub.get_subscription_count() > 0, 0.01):
+        if not spin_until(lambda: controller_reader(pub), opts.wait):
             print(f"setpoint: error: no subscriber on {pub.topic_name} within {opts.wait:g} s (is smc_controller running?)",
                   file=sys.stderr)
             return ERR
-        # our side of discovery can be ahead of theirs: a sample published the moment we see them can
-        # miss a volatile reader (the trajectory's is one); give their side a moment
-        spin_until(lambda: False, MATCH_GRACE)
+        latched = SETPOINT_LATCHED_QOS.durability
         if opts.kind == "step":
             target = opts.target
             if target is None:
@@ -203,23 +188,31 @@ def _run(opts, stroke: float, ros_argv) -> int:
                     print(f"setpoint: error: x_p {pos[-1]:g} + amplitude {opts.amplitude:g} = {target:g} m is outside the "
                           f"stroke 0..{stroke:g} m", file=sys.stderr)
                     return ERR
-            pub.publish(Float64(data=float(target)))
-            spin_until(history_matched, 2.0)
-            pub.wait_for_all_acked(Duration(seconds=opts.wait))
-            node.get_logger().info(f"setpoint {target:g} m published")
+            # the handshake: the controller's transient-local reader for this publisher (qos.LatchedInput) is
+            # matched before the sample exists, so it gets the sample whatever the order of discovery; the
+            # acknowledgement then says it has it
+            if not (spin_until(lambda: controller_reader(pub, latched), opts.wait) and (pub.publish(
+                    Float64(data=float(target))) or True) and pub.wait_for_all_acked(Duration(seconds=opts.wait))):
+                print(f"setpoint: error: smc_controller did not acknowledge the setpoint within {opts.wait:g} s",
+                      file=sys.stderr)
+                return ERR
+            node.get_logger().info(f"setpoint {target:g} m published and acknowledged")
             return 0
         # sine
         sim = bool(node.get_parameter("use_sim_time").value)
-        state = {"t0": None, "next": 0.0, "done": False, "n": 0, "tau_j": -1}
+        state = {"t0": None, "next": 0.0, "done": False, "n": 0, "tau_j": -1, "failed": False}
         period = 1.0 / opts.rate
         tpub = None
         if not opts.no_trajectory:
-            tpub = node.create_publisher(Float64MultiArray, SETPOINT_TRAJECTORY, TRAJECTORY_QOS)
-            # the controller's trajectory reader (volatile: a sample published before it matched is lost, and
-            # the first burst covers 0 .. lead), and every reader discovered so far; a controller without a
-            # trajectory subscription (older) leaves only the Float64
-            if spin_until(lambda: matched(tpub), opts.wait) or spin_until(lambda: tpub.get_subscription_count() > 0, 0.01):
-                spin_until(lambda: False, MATCH_GRACE)
+            tpub = node.create_publisher(Float64MultiArray, SETPOINT_TRAJECTORY, TRAJECTORY_LATCHED_QOS)
+        # the start handshake: the controller's transient-local reader is matched before the first sample
+        # exists (the trajectory: its permanent one; the Float64 alone: qos.LatchedInput's); the first tick
+        # publishes the first samples and waits for their acknowledgement (tick below)
+        handshake = tpub if tpub is not None else pub
+        if not spin_until(lambda: controller_reader(handshake, latched), opts.wait):
+            print(f"setpoint: error: smc_controller's transient-local reader of {handshake.topic_name} did not appear "
+                  f"within {opts.wait:g} s", file=sys.stderr)
+            return ERR
         # realtime: stamp = node clock (system time, as the sensor stamps); t from time.monotonic()
         wall_offset = time.time() - time.monotonic()
 
@@ -253,6 +246,12 @@ def _run(opts, stroke: float, ros_argv) -> int:
                     st = float_to_stamp(t_abs0 + tau)
                     tpub.publish(serialize_float64_multiarray(sine_sample(opts, tau), stamp_label(st.sec, st.nanosec)))
             pub.publish(Float64(data=x))
+            if state["n"] == 0:
+                if not handshake.wait_for_all_acked(Duration(seconds=opts.wait)):
+                    state["failed"] = state["done"] = True
+                    return
+                node.get_logger().info(f"{SINE_STARTED} at t = {now:.6f} s ({'simulated' if sim else 'monotonic'}): "
+                                       f"smc_controller acknowledged the first samples")
             state["n"] += 1
             state["next"] = (math.floor(t / period + 1e-6) + 1) * period
 
@@ -263,6 +262,10 @@ def _run(opts, stroke: float, ros_argv) -> int:
         else:
             node.create_timer(period, lambda: tick(time.monotonic()))
         if not spin_until(lambda: state["done"], opts.duration + 3600.0 if sim else opts.duration + opts.wait):
+            return ERR
+        if state["failed"]:
+            print(f"setpoint: error: smc_controller did not acknowledge the first samples within {opts.wait:g} s",
+                  file=sys.stderr)
             return ERR
         pub.wait_for_all_acked(Duration(seconds=2.0))
         if tpub is not None:

@@ -69,7 +69,7 @@ from .messages import RawSensorInput, SampleAssembler
 from .param_table import (
     Param, ParamTable, build_plant_parameters, build_sensor_artefacts, plant_defaults, plant_model_params, sensor_params,
 )
-from .qos import COMMAND_QOS, STREAM_QOS, TRAJECTORY_QOS, LatchedInput
+from .qos import COMMAND_QOS, STREAM_QOS, TRAJECTORY_LATCHED_QOS, TRAJECTORY_QOS, LatchedInput
 from .realtime import apply_realtime_from_env, freeze_gc
 from .spin import run_node
 
@@ -210,6 +210,14 @@ class SmcController(RawSensorInput, Node):
         self.setpoint_input = LatchedInput(self, Float64, topics.SETPOINT, self._on_setpoint)
         self._sub_traj = self.create_subscription(Float64MultiArray, topics.SETPOINT_TRAJECTORY, self._on_trajectory,
                                                   TRAJECTORY_QOS, raw=True)
+        # and a transient-local one: `setpoint sine` waits until this reader has acknowledged its first samples
+        # (the start handshake, qos.TRAJECTORY_LATCHED_QOS); the two deliver the same samples, which replace
+        # each other by stamp. A default-QoS publisher of trajectories meets it as incompatible (not logged here)
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        self._sub_traj_latched = self.create_subscription(
+            Float64MultiArray, topics.SETPOINT_TRAJECTORY, self._on_trajectory, TRAJECTORY_LATCHED_QOS, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _e: None))
 
         self.setpoint = None
         self._traj = []  # kept trajectory samples (t, x_d and its three derivatives), ascending in t
