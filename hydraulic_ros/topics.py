@@ -14,15 +14,15 @@ QoS profiles and the reasons for them: ``nodes/qos.py``.
 
 | topic (relative) | type | content | QoS |
 |---|---|---|---|
-| ``joint_states`` | sensor_msgs/JointState | name ``[piston, spool]``, position ``[x_p (m), x_v (V, valve LVDT as in the thesis)]`` | sensor data |
-| ``chamber_1/pressure`` | sensor_msgs/FluidPressure | p1, Pa gauge (cap side) | sensor data |
-| ``chamber_2/pressure`` | sensor_msgs/FluidPressure | p2, Pa gauge (rod side) | sensor data |
-| ``supply/pressure`` | sensor_msgs/FluidPressure | supply pressure, Pa gauge, where measured | sensor data |
+| ``joint_states`` | sensor_msgs/JointState | name ``[piston, spool]``, position ``[x_p (m), x_v (V, valve LVDT as in the thesis)]`` | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+| ``chamber_1/pressure`` | sensor_msgs/FluidPressure | p1, Pa gauge (cap side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+| ``chamber_2/pressure`` | sensor_msgs/FluidPressure | p2, Pa gauge (rod side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+| ``supply/pressure`` | sensor_msgs/FluidPressure | supply pressure, Pa gauge, where measured | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
 | ``valve_command`` | std_msgs/Float64 | valve command u, V | reliable, volatile, depth 10 |
 | ``setpoint`` | std_msgs/Float64 | piston setpoint x_ref, m (absolute) | subscribed reliable, volatile (any publisher); ``setpoint`` publishes transient local |
 | ``setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it, `--lead` ahead of the stamp) | reliable, volatile, depth 10 |
 | ``friction_estimate`` | sensor_msgs/JointState | name ``[piston, bristle]``: position ``[x_hat m, z m]``, velocity ``[v_hat m/s, z' m/s]``, effort ``[F_f N, F_lugre N]`` | sensor data |
-| ``controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order, ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the answered sample | sensor data |
+| ``controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order (the last three: the loop's late, skipped and stale cycle counts), ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the answered sample | reliable, volatile, keep last 10000 |
 | ``bridge_diagnostics`` | std_msgs/Float64MultiArray | ``BRIDGE_DIAGNOSTICS_FIELDS`` in order (the DAQ link's counters since configure), 1 Hz while configured | reliable, volatile, depth 10 |
 | ``estop``, ``estop_reset`` | std_msgs/Bool | true latches / resets the hardware bridge's e-stop | reliable, volatile |
 | ``/clock`` | rosgraph_msgs/Clock | simulated time (plant_sim in lockstep) | clock QoS |
@@ -55,9 +55,14 @@ DIAGNOSTICS_FIELDS = (
     "f_hat",
     "b",
     "u_V",
-    "sensor_stale",  # 1.0 when sensor data is stale and the controller commands 0 V
+    "sensor_stale",  # 1.0 when sensor data is stale or late and the controller commands 0 V
     "setpoint_m",
+    "late_cycles",  # cycles on a sample older than max_sample_age_periods (0 V sent), since start
+    "skipped_cycles",  # sample periods that never arrived (gaps in the stamps), since start
+    "stale_cycles",  # 0 V commands of the stale check (no complete sample for stale_timeout_periods), since start
 )
+DIAG = {name: i for i, name in enumerate(DIAGNOSTICS_FIELDS)}
+"""Index of each controller diagnostics field (``diag[DIAG["u_V"]]``)."""
 
 
 BRIDGE_DIAGNOSTICS_FIELDS = (

@@ -11,6 +11,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from hydraulic_ros import topics
+
+D_STALE, D_SETPOINT = topics.DIAG["sensor_stale"], topics.DIAG["setpoint_m"]
 from hydraulic_ros.nodes.messages import make_joint_state, make_pressure
 from hydraulic_ros.nodes.qos import COMMAND_QOS, SENSOR_QOS
 
@@ -88,22 +90,22 @@ def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
                 feed(0.25)
                 if dg:
                     break
-            assert dg and dg[-1][1].data[7] == 0.0, procs[0].output()
+            assert dg and dg[-1][1].data[D_STALE] == 0.0, procs[0].output()
             for bad in (0.5, -0.01, math.nan, math.inf):
                 sp.publish(Float64(data=bad))
                 feed(0.1)
-                assert dg[-1][1].data[8] == pytest.approx(0.05), bad  # refused: still holding 0.05
+                assert dg[-1][1].data[D_SETPOINT] == pytest.approx(0.05), bad  # refused: still holding 0.05
             sp.publish(Float64(data=0.06))
             feed(0.2)
-            assert dg[-1][1].data[8] == pytest.approx(0.06)
+            assert dg[-1][1].data[D_SETPOINT] == pytest.approx(0.06)
             assert abs(cmd[-1][1].data) > 0.1
             # sensors stop
             t_stop = time.monotonic()
-            assert h.spin_until(lambda: dg and dg[-1][1].data[7] == 1.0, 2.0)
+            assert h.spin_until(lambda: dg and dg[-1][1].data[D_STALE] == 1.0, 2.0)
             assert cmd[-1][1].data == 0.0
             assert time.monotonic() - t_stop < 0.5
             feed(0.2)
-            assert dg[-1][1].data[7] == 0.0 and abs(cmd[-1][1].data) > 0.1  # resumed cleanly
+            assert dg[-1][1].data[D_STALE] == 0.0 and abs(cmd[-1][1].data) > 0.1  # resumed cleanly
         out = procs[0].output()
         assert "refused" in out and "stale" in out and "resumed" in out
     finally:

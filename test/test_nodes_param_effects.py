@@ -130,12 +130,25 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         # timing
         set_ok(node, "stale_timeout_periods", 40)
         assert node._stale_timer.timer_period_ns == pytest.approx(0.5 * 40 * 1e-3 * 1e9)
-        node._last_key, node._t_sample = (1, 0), time.monotonic() - 0.03  # 30 ms: stale at 10, not at 40
+        node._last_key, node._t_sample = (1, 0), 100.0  # injected monotonic clock: 30 ms later is stale at 10, not 40
         sent = []
         node.pub_cmd.publish = sent.append
-        node._stale_check()
+        node._stale_check(now=100.03)
         assert sent == [] and not node.stale
+        node._stale_check(now=100.041)
+        assert len(sent) == 1 and node.stale and node.stale_cycles == 1
+        sent.clear()
         checked.add("stale_timeout_periods")
+        # late samples (injected system clock): 4 ms old is on time at the default 5 periods, late at 3
+        assert not node._overrun((50, 0), now_ns=50 * 10**9 + 4_000_000)
+        set_ok(node, "max_sample_age_periods", 3.0)
+        assert node._overrun((50, 1_000_000), now_ns=50 * 10**9 + 5_000_000) and node.late_cycles == 1
+        assert node.skipped_cycles == 0  # consecutive stamps
+        assert not node._overrun((50, 4_000_000), now_ns=50 * 10**9 + 5_000_000)
+        assert node.skipped_cycles == 2  # 2 ms and 3 ms never came
+        set_ok(node, "max_sample_age_periods", 5.0)
+        node._prev_ns = None
+        checked.add("max_sample_age_periods")
         node.setpoint = 0.05
         node._traj = [(1.0, 0.06, 0.0, 0.0, 0.0)]
         assert node.reference(1.15)[0] == 0.05  # 0.15 s from the sample: beyond the default 0.1 s

@@ -45,7 +45,7 @@ import numpy as np
 
 from ..exceptions import GraphError
 from ..nodes.cdr import parse_float64_multiarray_raw, parse_joint_state_raw, parse_pressure_raw
-from ..topics import label_stamp
+from ..topics import DIAG, label_stamp
 from .common import OneLineParser
 from .processes import start_module, stop_all
 
@@ -364,7 +364,7 @@ class LockstepGraph:
                 x[i] = self.x_p[k]
             d = self.diag.get(k)
             if d is not None:
-                sp[i], u[i] = d[8], d[6]
+                sp[i], u[i] = d[DIAG["setpoint_m"]], d[DIAG["u_V"]]
         for a in (x, sp, u):
             _ffill(a)
         return t, x, sp, u
@@ -387,7 +387,7 @@ class LockstepGraph:
                     cols[c][i] = store[k]
             d = self.diag.get(k)
             if d is not None:
-                cols["u"][i], cols["x_ref"][i] = d[6], d[8]
+                cols["u"][i], cols["x_ref"][i] = d[DIAG["u_V"]], d[DIAG["setpoint_m"]]
         lost = 0
         for c, a in cols.items():
             bad = np.isnan(a)

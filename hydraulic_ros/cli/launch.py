@@ -13,8 +13,10 @@ Every node gets ``config/hydraulic_ros.yaml`` (plant model) and its own
 ``config/NODE.yaml``, then ``params_file``. ``--log-dir DIR`` writes each
 node's output to ``DIR/NODE.log`` (default: this terminal).
 
-Ctrl-C (SIGINT) or SIGTERM stops every child (SIGINT, then SIGKILL after 5 s)
-and exits 0; if a node dies the others are stopped and the exit code is 1; a
+Ctrl-C (SIGINT) or SIGTERM stops every child in the reverse order of their
+start (the controller first: it publishes 0 V before it exits, so the last
+valve command of every stop is 0 V; then the plant or bridge, which sends 0 V
+to the valve too), each by SIGINT, then SIGKILL after 5 s, and exits 0; if a node dies the others are stopped and the exit code is 1; a
 node outlives no SIGKILL of this process (``processes.die_with_parent``). Bad
 arguments: one line, exit 2.
 """
@@ -123,7 +125,7 @@ def main(args=None) -> int:
                 break
             time.sleep(0.1)
     finally:
-        stop_all(procs)
+        stop_all(list(reversed(procs)))  # the controller first: its 0 V is the last command
         for s, h in old.items():
             signal.signal(s, h)
     return code

@@ -478,9 +478,12 @@ class PlantSim(Node):
                 "commands": int(self.commands), "pub_ns": pub}
 
     def destroy_node(self):
+        """Stop the sampling thread, valve to 0 V, write the latency log (realtime, if asked)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=1.0)
+        with self._lock:
+            self.u = 0.0
         log = self.params_binding.values.get("latency_log") if hasattr(self, "params_binding") else ""
         if log and self.clock_mode == "realtime":
             try:

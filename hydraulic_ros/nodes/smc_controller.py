@@ -20,7 +20,17 @@ same numbers when it has the same parameters. With ``use_sim_time`` (plant_sim
 lockstep) every stamp is answered exactly once and there is no wall-clock stale
 check; otherwise no complete sample for ``stale_timeout_periods`` periods ->
 0 V, ``sensor_stale`` = 1 on the diagnostics, and control resumes with the next
-complete sample. (Removed in issue 12: the ``timer`` trigger and the
+complete sample.
+
+Overruns (real time, as ros2_control's controller manager counts them): a
+cycle on a sample older than ``max_sample_age_periods`` (its stamp against the
+system clock) is *late*: the estimator takes the sample, but the command is
+0 V (``sensor_stale`` = 1; one log line per episode), so the valve is never
+driven on old samples; sample periods missing between two stamps are
+*skipped*; 0 V commands of the stale check are *stale*. The three counts since
+start are the last fields of every diagnostics message. On SIGINT/SIGTERM the
+controller publishes 0 V and waits (at most 0.5 s) for it to be acknowledged
+before it exits. (Removed in issue 12: the ``timer`` trigger and the
 ``estimate_sync`` modes that took another node's estimate; ``latest`` paired a
 sample with an estimate a period old and limit-cycled at K/eps = 1e4 1/s.)
 
@@ -74,6 +84,7 @@ from .realtime import apply_realtime_from_env, freeze_gc
 from .spin import run_node
 
 N_DIAG = len(topics.DIAGNOSTICS_FIELDS)
+D = topics.DIAG
 TRAJECTORY_KEEP = 128  # trajectory samples kept: at the 10 ms grid more than --lead (<= 1 s) ahead plus the timeout
 
 # --- parameter table -------------------------------------------------------------------------
@@ -142,6 +153,9 @@ PARAMS = ParamTable(
           high=20000.0, read_only=True),
     Param("stale_timeout_periods", int, 10, "periods without a complete sensor sample before 0 V (not with sim time)",
           low=1, high=100000, rebuild="stale_check"),
+    Param("max_sample_age_periods", float, 5.0, "a sample older than this many periods when its cycle runs (stamp "
+          "against the system clock) is late: 0 V instead of the law's command (not with sim time)", low=0.0,
+          low_open=True, high=100000.0),
     Param("setpoint_trajectory_timeout", float, 0.1, "use a setpoint_trajectory sample while its stamp is at most this "
           "far from the sensor sample; otherwise hold setpoint with derivatives 0", "s", low=0.0, high=10.0),
     Param("diagnostics_decimation", int, 1, "publish the diagnostics on every N-th cycle", low=1, high=100000),
@@ -182,6 +196,26 @@ def trajectory_stamp(lab: str) -> float | None:
 
 
 class SmcController(RawSensorInput, Node):
+    """The chapter 6 sliding-mode controller as a node (module docstring).
+
+    Subscribes to ``joint_states`` (x_p m), ``chamber_1/pressure`` and ``chamber_2/pressure`` (Pa),
+    ``setpoint`` (m) and ``setpoint_trajectory`` (m and its derivatives); publishes ``valve_command``
+    (V, one per complete sample) and ``controller_diagnostics`` (``topics.DIAGNOSTICS_FIELDS``).
+
+    Parameters
+    ----------
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Notes
+    -----
+    ROS parameters: :data:`PARAMS` (gains lambda1 1/s, lambda2 1/s^2, eta m/s^3, eps m/s^2, the
+    estimator, the plant model, timing; ``control_rate`` Hz read-only). Not a lifecycle node: it
+    computes from the first complete sample on. With ``use_sim_time`` it answers every sample stamp
+    exactly once; in real time it counts late, skipped and stale cycles and commands 0 V on late or
+    stale data. Exit (SIGINT/SIGTERM, :meth:`destroy_node`): 0 V published first.
+    """
+
     PROGRAM = "smc_controller"
 
     def __init__(self, **node_kwargs):
@@ -224,7 +258,12 @@ class SmcController(RawSensorInput, Node):
         self._last_key = None
         self._t_sample = time.monotonic()  # stale check counts from start
         self.stale = False
+        self.late = False
         self.cycles = 0
+        self.late_cycles = 0
+        self.skipped_cycles = 0
+        self.stale_cycles = 0
+        self._prev_ns = None  # stamp (ns) of the previous cycle's sample
         self._t_cmd = SerializedTemplate(Float64(data=SENTINELS[0]), SENTINELS[:1], stamped=False)
         self._stale_timer = None
         self._start_stale_check()
@@ -268,7 +307,7 @@ class SmcController(RawSensorInput, Node):
             self.destroy_timer(self._stale_timer)
         n = self.params_binding.values["stale_timeout_periods"]
         # half the timeout is enough: the check needs no 1 kHz wake-ups
-        self._stale_timer = self.create_timer(max(self.period, 0.5 * n * self.period), self._stale_check,
+        self._stale_timer = self.create_timer(max(self.period, 0.5 * n * self.period), lambda: self._stale_check(),
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # --- inputs -------------------------------------------------------------------------
@@ -316,19 +355,61 @@ class SmcController(RawSensorInput, Node):
         self._cycle(d["js"], d["p1"], d["p2"], key)
 
     # --- cycles -------------------------------------------------------------------------
-    def _stale_check(self) -> None:
+    def _stale_check(self, now: float | None = None) -> None:
+        """0 V when no complete sample came for ``stale_timeout_periods`` periods (``now``: monotonic s,
+        injectable for tests)."""
         if self._last_key is None:
             return  # no sample yet: nothing to control (plant_sim / bridge watchdog holds 0 V)
-        age = time.monotonic() - self._t_sample
+        age = (time.monotonic() if now is None else now) - self._t_sample
         if age > self.params_binding.values["stale_timeout_periods"] * self.period:
             if not self.stale:
                 self.stale = True
                 self.get_logger().warning(f"sensor data stale ({age * 1e3:.1f} ms without a complete sample): valve 0 V")
+            self.stale_cycles += 1
             self.pub_cmd.publish(self._t_cmd.pack(0.0))
             diag = [0.0] * N_DIAG
-            diag[7] = 1.0
-            diag[8] = self.setpoint if self.setpoint is not None else math.nan
+            diag[D["sensor_stale"]] = 1.0
+            diag[D["setpoint_m"]] = self.setpoint if self.setpoint is not None else math.nan
+            self._counters(diag)
             self.pub_diag.publish(serialize_float64_multiarray(diag))
+
+    def _counters(self, diag) -> None:
+        diag[D["late_cycles"]], diag[D["skipped_cycles"]], diag[D["stale_cycles"]] = (
+            float(self.late_cycles), float(self.skipped_cycles), float(self.stale_cycles))
+
+    def _overrun(self, key, now_ns: int | None = None) -> bool:
+        """Real time only: count skipped periods before this sample; True when it is late (older than
+        ``max_sample_age_periods`` against the system clock, ``now_ns`` injectable for tests)."""
+        stamp_ns = key[0] * 1_000_000_000 + key[1]
+        if self._prev_ns is not None:
+            missing = round((stamp_ns - self._prev_ns) * 1e-9 / self.period) - 1
+            if missing > 0:
+                self.skipped_cycles += missing
+        self._prev_ns = stamp_ns
+        age = ((time.time_ns() if now_ns is None else now_ns) - stamp_ns) * 1e-9
+        late = age > self.params_binding.values["max_sample_age_periods"] * self.period
+        if late:
+            self.late_cycles += 1
+            if not self.late:
+                self.get_logger().warning(f"late sensor data ({age * 1e3:.1f} ms old > "
+                                          f"{self.params_binding.values['max_sample_age_periods']:g} periods): valve 0 V "
+                                          "until samples are on time again")
+        elif self.late:
+            self.get_logger().info(f"sensor data on time again: control resumed ({self.late_cycles} late cycles so far)")
+        self.late = late
+        return late
+
+    def destroy_node(self):
+        """Publish 0 V (and wait up to 0.5 s for its acknowledgement) before the node goes."""
+        try:
+            from rclpy.duration import Duration
+
+            self.pub_cmd.publish(self._t_cmd.pack(0.0))
+            self.pub_cmd.wait_for_all_acked(Duration(seconds=0.5))
+            self.get_logger().info("stopping: valve command 0 V sent")
+        except Exception:  # noqa: BLE001 - context already gone: the other side's watchdog holds 0 V
+            pass
+        return super().destroy_node()
 
     def reference(self, t: float) -> tuple:
         """(x_d, x_d', x_d'', x_d''') for a sensor sample at time t: the trajectory sample with the
@@ -359,13 +440,15 @@ class SmcController(RawSensorInput, Node):
         est = self.estimator.update(x_p, p1, p2)
         ref = self.reference(key[0] + key[1] * 1e-9)
         out = self.core.compute(x_p, p1, p2, est, ref)
-        u = float(out.u) if math.isfinite(out.u) else 0.0
+        late = False if self.sim_time else self._overrun(key)
+        u = float(out.u) if math.isfinite(out.u) and not late else 0.0
         self.pub_cmd.publish(self._t_cmd.pack(u))
         self.cycles += 1
         if self.cycles % self.params_binding.values["diagnostics_decimation"]:
             return
-        diag = (float(out.tracking_error), float(out.s), float(out.u_linear), float(out.u_robust), float(out.f_hat),
-                float(out.b), u, 0.0, float(ref[0]))
+        diag = [float(out.tracking_error), float(out.s), float(out.u_linear), float(out.u_robust), float(out.f_hat),
+                float(out.b), u, 1.0 if late else 0.0, float(ref[0]), 0.0, 0.0, 0.0]
+        self._counters(diag)
         # the sample this cycle answers, for recorders and the lockstep driver
         self.pub_diag.publish(serialize_float64_multiarray(diag, stamp_label(*key)))
 
