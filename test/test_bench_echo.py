@@ -4,9 +4,9 @@ import rosutil  # noqa: F401 - isolated ROS_DOMAIN_ID, localhost discovery
 
 from hydraulic_ros.cli.bench_echo import measure_round_trip
 
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="a ping over real DDS can miss its 0.1 s give-up while this 2-core machine is starved by other work")
 def test_round_trip_answers_every_ping(tmp_path):
     r = measure_round_trip(n=200, rate_hz=500.0, log_dir=str(tmp_path))
     assert r["pings"] == 200 and r["lost"] == 0

@@ -20,7 +20,6 @@ from hydraulic_ros.model.parameters import default_config_path, load_parameters,
 
 # as every DDS test here (docs/status.md, Test-suite note): a timing miss on the shared 2 cores is
 # re-run once and named by `make test` (-rR); a real regression fails both runs
-pytestmark = pytest.mark.flaky(reruns=1, reruns_delay=1)
 
 
 def test_null_bias_is_named_loaded_into_the_running_controller_and_tracking_improves(tmp_path):

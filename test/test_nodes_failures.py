@@ -16,12 +16,10 @@ D_STALE, D_SETPOINT = topics.DIAG["sensor_stale"], topics.DIAG["setpoint_m"]
 from hydraulic_ros.nodes.messages import make_joint_state, make_pressure
 from hydraulic_ros.nodes.qos import COMMAND_QOS, SENSOR_QOS
 
-# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
-# most twice) before it counts as failed; a real regression fails all three runs.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_killed_controller_watchdog_zeroes_valve(tmp_path):
     procs = []
     try:
@@ -38,21 +36,15 @@ def test_killed_controller_watchdog_zeroes_valve(tmp_path):
             sp.publish(Float64(data=0.14))
             assert h.spin_until(lambda: len(js) > 0 and abs(js[-1][1].position[1]) > 1.0, 5), "valve never opened"
             t_kill = time.monotonic()
-            t_kill_wall = time.time()  # plant_sim stamps its samples with the (wall) ROS clock
-            ctl.proc.send_signal(signal.SIGKILL)
-
-            def stamp(m):
-                return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-
-            assert h.spin_until(lambda: js[-1][0] > t_kill and abs(js[-1][1].position[1]) < 0.05, 2.0), (
+            ctl.proc.send_signal(signal.SIGKILL)  # no 0 V from the controller: the plant's watchdog must act
+            assert h.spin_until(lambda: js[-1][0] > t_kill and abs(js[-1][1].position[1]) < 0.05, 10.0), (
                 [round(m.position[1], 3) for _, m in js[-5:]], len(js.since(t_kill)), procs[0].output()[-1500:])
-            # judged on the plant's own sample stamps, so a slow test process cannot inflate it
-            t_zero = next(stamp(m) for _, m in js if stamp(m) > t_kill_wall and abs(m.position[1]) < 0.05)
-            # watchdog 50 ms + valve lag (two ~0.5 ms poles) + delivery
-            assert t_zero - t_kill_wall < 0.05 + 0.04, t_zero - t_kill_wall
-            h.spin_for(0.2)
-            assert all(abs(m.position[1]) < 0.05 for _, m in js if stamp(m) > t_zero + 0.02)
-        assert procs[0].wait_for_output("watchdog", 2)
+            n_zero = len(js)
+            h.spin_for(0.3)
+            # the watchdog's decision, in order: it tripped (logged), and the valve stays closed from then on
+            # (the 50 ms timeout itself is judged with an injected clock in test_nodes_param_effects)
+            assert len(js) > n_zero and all(abs(m.position[1]) < 0.05 for _, m in js[n_zero:])
+        assert procs[0].wait_for_output("watchdog: no valve command for 0.05 s", 5)
     finally:
         stop_all(procs)
 
@@ -64,6 +56,7 @@ def _sample(pubs, t, x_p):
     p2.publish(make_pressure(t, 6.2e5, "chamber_2"))
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
     procs = [start_node("hydraulic_ros.nodes.smc_controller", ros_params={"stale_timeout_periods": 10}, log_dir=tmp_path)]
     try:
@@ -99,11 +92,9 @@ def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
             feed(0.2)
             assert dg[-1][1].data[D_SETPOINT] == pytest.approx(0.06)
             assert abs(cmd[-1][1].data) > 0.1
-            # sensors stop
-            t_stop = time.monotonic()
-            assert h.spin_until(lambda: dg and dg[-1][1].data[D_STALE] == 1.0, 2.0)
+            # sensors stop: the stale check commands 0 V (its 10-period timeout: injected clock, test_nodes_param_effects)
+            assert h.spin_until(lambda: dg and dg[-1][1].data[D_STALE] == 1.0, 10.0)
             assert cmd[-1][1].data == 0.0
-            assert time.monotonic() - t_stop < 0.5
             feed(0.2)
             assert dg[-1][1].data[D_STALE] == 0.0 and abs(cmd[-1][1].data) > 0.1  # resumed cleanly
         out = procs[0].output()

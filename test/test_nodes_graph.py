@@ -17,9 +17,6 @@ import rosutil  # noqa: F401 - isolated ROS_DOMAIN_ID, localhost discovery
 
 from hydraulic_ros.cli.graph_demo import in_process_metrics, run_graph_demo
 
-# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
-# most twice) before it counts as failed; a real regression fails all three runs.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
 STEP_S, SINE_S = 2.0, 3.0

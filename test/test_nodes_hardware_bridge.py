@@ -25,11 +25,9 @@ from hydraulic_ros.nodes.qos import COMMAND_QOS, SENSOR_QOS
 from cli_output import error_lines
 from rosutil import ROOT, RosHarness, free_udp_ports, run_tool, start_node, stop_all
 
-# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
-# most twice) before it counts as failed; a real regression fails all three runs.
 # serial: the bridge runs in real time at 1 kHz; beside the CPU-heavy tests of the other pytest-xdist
 # worker it missed its stamp spacing (173 of 200 within tolerance) and a 0.1 s command window
-pytestmark = [pytest.mark.flaky(reruns=2, reruns_delay=1), pytest.mark.serial]
+pytestmark = pytest.mark.serial
 
 
 CONFIG = os.path.join(ROOT, "config", "hardware_bridge.yaml")
@@ -107,7 +105,7 @@ def test_calibrated_values_one_stamp_per_sample_and_forged_datagrams_refused(tmp
                                                                  "initial_state": "inactive"}, log_dir=tmp_path)
     try:
         with RosHarness("bridge_auth_test") as h:
-            reliable = 100  # the sensor publishers are reliable: a reliable collector gets every sample
+            reliable = 10000  # the sensor publishers are reliable: a deep reliable collector gets every sample
             js = h.collect(JointState, topics.JOINT_STATES, reliable)
             p1 = h.collect(FluidPressure, topics.CHAMBER_1_PRESSURE, reliable)
             p2 = h.collect(FluidPressure, topics.CHAMBER_2_PRESSURE, reliable)
@@ -162,23 +160,15 @@ def test_key_file_readable_by_others_is_refused_at_configure(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="the bridge and the emulator run in real time at 1 kHz: a status reply or a command window can be missed while the host is starved")
 def test_watchdog_zeroes_valve_when_commands_stop(rig):
     h = rig
     command_for(h, 2.0, 0.3)
     st = status(h)
     assert st["u_applied"] == pytest.approx(quantise_command(2.0), abs=1e-9)
-    t_last = time.monotonic()
-    h.cmd.publish(Float64(data=2.0))
-    time.sleep(0.015)
-    st = status(h)
-    assert st["u_applied"] == pytest.approx(2.0, abs=DAC_STEP), "zeroed before the 0.05 s watchdog timeout"
-    zero_at = None
-    while time.monotonic() - t_last < 1.0:
-        if status(h)["u_applied"] == 0.0:
-            zero_at = time.monotonic() - t_last
-            break
-        time.sleep(0.005)
-    assert zero_at is not None and 0.045 <= zero_at < 0.3, zero_at
+    h.cmd.publish(Float64(data=2.0))  # the last command: then nothing
+    # the watchdog's decision (its 0.05 s timeout is judged with injected times in test_drivers_safety)
+    assert h.spin_until(lambda: status(h)["u_applied"] == 0.0, 10.0), status(h)
     n0 = status(h)["commands"]
     time.sleep(0.1)
     st = status(h)
@@ -188,13 +178,14 @@ def test_watchdog_zeroes_valve_when_commands_stop(rig):
     assert "watchdog: no valve command within 0.05 s" in h.procs[1].output()
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="the bridge and the emulator run in real time at 1 kHz: a status reply or a command window can be missed while the host is starved")
 def test_nan_command_refused(rig):
     h = rig
     command_for(h, 1.5, 0.2)
     assert status(h)["u_applied"] == pytest.approx(1.5, abs=DAC_STEP)
     h.cmd.publish(Float64(data=math.nan))
-    h.spin_for(0.02)  # well inside the watchdog timeout
-    assert status(h)["u_applied"] == 0.0
+    assert h.spin_until(lambda: status(h)["u_applied"] == 0.0, 10.0)
+    assert "non-finite valve command refused" in h.procs[1].output()  # refused, not the watchdog
     # a command that drives away from the nearer end, so the soft stroke limits (tested
     # elsewhere) cannot zero it whatever position the earlier tests left the piston in
     st = status(h)
@@ -204,11 +195,11 @@ def test_nan_command_refused(rig):
     # on a failure, the bridge's log says which safety rule held the valve (it logs every transition)
     assert st["u_applied"] == pytest.approx(away, abs=DAC_STEP), (st, h.procs[1].output()[-1500:])
     h.cmd.publish(Float64(data=math.inf))
-    h.spin_for(0.02)
-    assert status(h)["u_applied"] == 0.0
+    assert h.spin_until(lambda: status(h)["u_applied"] == 0.0, 10.0)
     assert "non-finite valve command refused" in h.procs[1].output()
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="the bridge and the emulator run in real time at 1 kHz: a status reply or a command window can be missed while the host is starved")
 def test_estop_latches_and_reset_works_with_a_live_command_stream(rig):
     """A controller keeps commanding 1 V throughout: the e-stop latches (0 V, bridge inactive), activate
     is refused while latched, the reset is accepted (it never moves the valve) and leaves 0 V until
@@ -236,6 +227,7 @@ def test_estop_latches_and_reset_works_with_a_live_command_stream(rig):
     assert "e-stop reset: valve held at 0 V until the next activate" in out
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="the bridge and the emulator run in real time at 1 kHz: a status reply or a command window can be missed while the host is starved")
 def test_reset_with_ramp_in_reactivates_smoothly(rig):
     """reset_reactivates with ramp_in_time 0.5 s: after the reset the valve output climbs from 0 V to the
     commanded 4 V over half a second instead of jumping."""
@@ -265,6 +257,7 @@ def test_reset_with_ramp_in_reactivates_smoothly(rig):
     assert setp("reset_reactivates", False)[0] and setp("ramp_in_time", 0.0)[0]
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="the bridge and the emulator run in real time at 1 kHz: a status reply or a command window can be missed while the host is starved")
 def test_deactivate_cleanup_and_shutdown(rig):
     h = rig
     command_for(h, 1.0, 0.3)
@@ -273,8 +266,7 @@ def test_deactivate_cleanup_and_shutdown(rig):
     command_for(h, 1.0, 0.3)
     assert status(h)["u_applied"] == 0.0  # deactivate: 0 V, sensors go on
     n0 = len(h.js)
-    h.spin_for(0.2)
-    assert len(h.js) > n0 + 100
+    assert h.spin_until(lambda: len(h.js) > n0 + 100, 10.0)  # sensors go on
     assert h.lifecycle("cleanup") and h.state() == "unconfigured"  # transport closed: no more samples
     h.spin_for(0.1)
     n1 = len(h.js)

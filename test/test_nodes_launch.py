@@ -13,9 +13,6 @@ import pytest
 
 from rosutil import ROOT, ros_env  # noqa: I001  (sets the test ROS domain first)
 
-# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
-# most twice) before it counts as failed; a real regression fails all three runs.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
 

@@ -9,9 +9,8 @@ from std_msgs.msg import Float64
 from hydraulic_ros import topics
 from hydraulic_ros.control.runtime import FrictionEstimate
 from hydraulic_ros.nodes.messages import make_estimate
-from hydraulic_ros.nodes.qos import COMMAND_QOS, SENSOR_QOS
+from hydraulic_ros.nodes.qos import LOCKSTEP_OUTPUT_QOS, SENSOR_QOS
 
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
 def _stamp(m):
@@ -21,8 +20,9 @@ def _stamp(m):
 def _answering(h, answer_estimates):
     """Answer every new sample stamp with a 0 V command (and an estimate of that stamp if
     ``answer_estimates[0]``); returns the list of distinct stamps seen, in order."""
-    cmd = h.node.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
-    est = h.node.create_publisher(JointState, topics.FRICTION_ESTIMATE, SENSOR_QOS)
+    # what the sim-time controller and estimator offer (qos.LOCKSTEP_OUTPUT_QOS: plant_sim waits on these)
+    cmd = h.node.create_publisher(Float64, topics.VALVE_COMMAND, LOCKSTEP_OUTPUT_QOS)
+    est = h.node.create_publisher(JointState, topics.FRICTION_ESTIMATE, LOCKSTEP_OUTPUT_QOS)
     seen = []
     zero = FrictionEstimate(0.05, 0.0, 0.0, 0.0, 0.0, 0.0)
 

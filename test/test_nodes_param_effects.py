@@ -176,12 +176,18 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         for name in ("pressure_sensor_offset_p1", "pressure_sensor_gain_p1"):
             assert not node.set_parameters([Parameter(name, value=1e9)])[0].successful  # outside +-1e7 Pa / 0.1..10
         # refusals keep the old value: a gain the law refuses, a geometry that cannot be, an int for an int
-        for name, bad, why in (("lambda1", 0.0, "unstable"), ("eps", 0.0, "eps"), ("rod_diameter", 0.05, "bore"),
+        for name, bad, why in (("lambda1", 0.0, "lambda1"), ("lambda1", -1.0, "lambda1"), ("eps", 0.0, "eps"), ("rod_diameter", 0.05, "bore"),
                                ("observer_bandwidth", 5000.0, "observer_bandwidth"), ("switching_law", "foo", "unknown")):
             old = node.get_parameter(name).value
             r = node.set_parameters([Parameter(name, value=bad)])[0]
             assert not r.successful and why in r.reason, (name, r.reason)
             assert node.get_parameter(name).value == old
+        # the open bound is what the descriptor says (ros2 param describe): the smallest double above 0, "> 0"
+        desc = node.describe_parameter("lambda1")
+        assert desc.floating_point_range[0].from_value == math.nextafter(0.0, 1.0) and "> 0" in desc.additional_constraints
+        old_lambda1 = v["lambda1"]
+        set_ok(node, "lambda1", 1e-300)  # above the open bound: accepted
+        set_ok(node, "lambda1", old_lambda1)
         r = node.set_parameters([Parameter("eps", value=3)])[0]  # `ros2 param set ... eps 3`
         assert r.successful and node.gains.eps == 3.0 and node.get_parameter("eps").type_ == Parameter.Type.DOUBLE
         assert not node.set_parameters([Parameter("control_rate", value=500.0)])[0].successful  # read-only
@@ -337,21 +343,33 @@ def test_plant_sim_every_writable_parameter_takes_effect(ctx, tmp_path):
         set_ok(node, "run_until", -1.0)
         checked.add("run_until")
         # resend timeout: an unanswered sample is published again after it
+        # an injected wall clock that only sleeping advances: the pace and the resend judged without timing
+        wall = {"t": 1000.0, "slept": 0.0}
+
+        def sleep(dt):
+            wall["t"] += dt
+            wall["slept"] += dt
+        node._wall, node._wall_sleep = (lambda: wall["t"]), sleep
+        answer(node, 0.0, 1)  # a sample published at the injected time
         set_ok(node, "lockstep_resend_timeout", 0.05)
         n = len(node.published)
-        time.sleep(0.06)
+        wall["t"] += 0.04
         node._lockstep_tick()
-        assert len(node.published) == n + 1 and node.published[-1][:2] == node.published[-2][:2]
+        assert len(node.published) == n  # 40 ms: not yet
+        wall["t"] += 0.02
+        node._lockstep_tick()
+        assert len(node.published) == n + 1 and node.published[-1][:2] == node.published[-2][:2]  # 60 ms: re-sent
+        assert node.resends == 1
         checked.add("lockstep_resend_timeout")
         # the pace: at most lockstep_max_speed simulated s per wall s
         set_ok(node, "lockstep_max_speed", 0.5)
-        t0 = time.monotonic()
         answer(node, 0.0, 61)  # the first sample starts the pace; 60 more take 60 ms / 0.5 = 0.12 s
-        assert time.monotonic() - t0 >= 0.11
+        assert wall["slept"] == pytest.approx(0.12, abs=1e-9)
         set_ok(node, "lockstep_max_speed", 0.0)
-        t0 = time.monotonic()
+        wall["slept"] = 0.0
         answer(node, 0.0, 61)
-        assert time.monotonic() - t0 < 0.1
+        assert wall["slept"] == 0.0  # as fast as the graph answers
+        node._wall, node._wall_sleep = time.monotonic, time.sleep
         checked.add("lockstep_max_speed")
         # waiting for the estimate: with it, a command alone no longer advances
         set_ok(node, "lockstep_wait_for_estimate", True)
@@ -368,12 +386,14 @@ def test_plant_sim_every_writable_parameter_takes_effect(ctx, tmp_path):
     node = ps_mod.PlantSim(context=ctx, parameter_overrides=[Parameter("watchdog_timeout", value=5.0)])
     try:
         node._on_command(Float64(data=3.0))
-        time.sleep(0.3)
-        assert not node._watchdog_tripped  # 5 s
-        set_ok(node, "watchdog_timeout", 0.1)
-        time.sleep(0.3)
-        assert node._watchdog_tripped
+        t_cmd = node._t_cmd  # the watchdog's decision at injected times after that command
+        with node._lock:
+            assert node._watchdog(t_cmd + 0.3) == 3.0 and not node._watchdog_tripped  # 5 s
+            set_ok(node, "watchdog_timeout", 0.1)
+            assert node._watchdog(t_cmd + 0.09) == 3.0
+            assert node._watchdog(t_cmd + 0.11) == 0.0 and node._watchdog_tripped
         checked.add("watchdog_timeout")
+        time.sleep(0.3)  # the sampling thread runs: samples for the latency log below
         set_ok(node, "latency_log", str(log))
         checked.add("latency_log")
     finally:
@@ -466,14 +486,17 @@ def test_hardware_bridge_every_writable_parameter_takes_effect(ctx):
         checked.add("reset_reactivates")
         # keep-alive: the current output (0 V, inactive) re-sent at least this often
         assert node.trigger_deactivate().name == "SUCCESS"
-        set_ok(node, "keepalive_period", 0.2)
-        drv.sent.clear()
-        time.sleep(0.5)
-        n_slow = len(drv.sent)
-        set_ok(node, "keepalive_period", 0.01)
-        drv.sent.clear()
-        time.sleep(0.5)
-        assert n_slow <= 4 and len(drv.sent) >= 25, (n_slow, len(drv.sent))
+        # the keep-alive decision at injected times (the reader thread also sends: judge _send alone)
+        node._stop.set()
+        node._thread.join()
+        for period, want in ((0.25, 5), (0.0625, 17)):  # 1 s of calls every 1/64 s (binary-exact times)
+            set_ok(node, "keepalive_period", period)
+            drv.sent.clear()
+            node._t_sent = -math.inf
+            with node._lock:
+                for i in range(65):
+                    node._send(0.0, "inactive", 2048.0 + i / 64)
+            assert len(drv.sent) == want, (period, len(drv.sent))
         checked.add("keepalive_period")
         # calibration: the driver converts with the new calibration at once
         for name in hb_mod.CALIBRATION_NAMES:

@@ -14,9 +14,6 @@ from hydraulic_ros.cli.graph_demo import LockstepGraph, default_gains, replay
 from hydraulic_ros.cli.param import get_parameters, load_parameter_file
 from hydraulic_ros.model.parameters import write_parameter_file
 
-# DDS timing on a shared 2-core machine: a test that misses a deadline once is re-run (at
-# most twice) before it counts as failed; a real regression fails all three runs.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 CONFIG = os.path.join(ROOT, "config")
 
@@ -73,7 +70,7 @@ def test_invalid_file_refused_as_a_whole_old_model_kept(graph, tmp_path):
 
 def test_invalid_gains_refused_old_value_kept(graph):
     old = {n: graph.get_param("smc_controller", n) for n in ("eps", "lambda1", "switching_law")}
-    for name, bad, why in (("eps", -1.0, "eps"), ("lambda1", 0.0, "unstable"), ("switching_law", "foo", "unknown")):
+    for name, bad, why in (("eps", -1.0, "eps"), ("lambda1", 0.0, "out of range Min: 5e-324"), ("switching_law", "foo", "unknown")):
         ok, reason = graph.set_param("smc_controller", name, bad)
         assert not ok and why in reason, (name, reason)
         assert graph.get_param("smc_controller", name) == old[name]

@@ -37,7 +37,6 @@ from hydraulic_ros.drivers import protocol as proto
 from hydraulic_ros.drivers.emulator import query_status
 from hydraulic_ros.nodes.qos import SENSOR_QOS
 
-pytestmark = pytest.mark.flaky(reruns=1, reruns_delay=2)
 
 REAL_ROS2 = os.environ.get("HYDRAULIC_ROS2_CLI") == "1" and shutil.which("ros2") is not None
 TOOLS = {"setpoint": "hydraulic_ros.nodes.setpoint", "device_emulator": "hydraulic_ros.drivers.emulator",
@@ -304,11 +303,13 @@ def run_blocks(names, tmp_path):
     return state
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_readme_sim_namespaces_bag_and_diagnosis(tmp_path):
     state = run_blocks(["sim", "diagnose"], tmp_path)
     assert state["graphs"] == ["/hydraulic", "/cyl2"] and "effect" in state["diagnosis"]
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_readme_rig_lifecycle_and_estop(tmp_path):
     state = run_blocks(["rig"], tmp_path)
     assert state["activations"] == 2

@@ -11,9 +11,9 @@ from hydraulic_ros import topics
 from hydraulic_ros.nodes.messages import parse_joint_state
 from hydraulic_ros.nodes.qos import SENSOR_QOS, SETPOINT_LATCHED_QOS
 
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 
+@pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_late_controller_gets_the_last_latched_setpoint_and_default_publishers_meet_volatile(tmp_path):
     with RosHarness("setpoint_qos") as h:
         latched = h.node.create_publisher(Float64, topics.SETPOINT, SETPOINT_LATCHED_QOS)

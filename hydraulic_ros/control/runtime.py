@@ -81,6 +81,20 @@ class FrictionEstimatorCore:
         return FrictionEstimate(s[FE_X], s[FE_V], s[FE_Z], s[FE_ZDOT], s[FE_F], s[FE_F_LUGRE])
 
 
+def warm_up(params, gains, dt: float = 1e-3, estimator_config_=None) -> None:
+    """Run the estimator step and the law once on throwaway objects (the piston at rest), so that the
+    numba kernels are loaded before a node answers its first sample (a first call can take longer than
+    the lockstep's re-send timeout on a busy machine). No state of any caller is touched."""
+    est = FrictionEstimatorCore(params, dt)
+    if estimator_config_ is not None:
+        est.set_config(estimator_config_)
+    p1, p2 = params.rest_pressures()
+    x = 0.5 * params["stroke"]
+    e = est.update(x, p1, p2)
+    if gains is not None:
+        ControllerCore(params, gains).compute(x, p1, p2, e, (x, 0.0, 0.0, 0.0))
+
+
 class ControllerCore:
     """Chapter 6 sliding-mode law (or the proportional baseline) for one sample."""
 

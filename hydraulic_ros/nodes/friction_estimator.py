@@ -32,10 +32,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .. import topics
-from ..control.runtime import FrictionEstimatorCore
+from ..control.runtime import FrictionEstimatorCore, warm_up
 from .messages import RawSensorInput, SampleAssembler, make_estimate
 from .param_table import Param, ParamTable, build_plant_parameters, plant_defaults, plant_model_params
-from .qos import SENSOR_QOS
+from .qos import LOCKSTEP_OUTPUT_QOS, SENSOR_QOS
 from .realtime import apply_realtime_from_env, freeze_gc
 from .smc_controller import build_estimator_config, estimator_params
 from .spin import run_node
@@ -61,7 +61,8 @@ class FrictionEstimatorNode(RawSensorInput, Node):
         self.dt = 1.0 / rate
         self.core = FrictionEstimatorCore(b.built["model"], self.dt)
         self.core.set_config(b.built["estimator"])
-        self.pub = self.create_publisher(JointState, topics.FRICTION_ESTIMATE, SENSOR_QOS)
+        lockstep = bool(self.get_parameter("use_sim_time").value)  # plant_sim waits for each estimate (qos.py)
+        self.pub = self.create_publisher(JointState, topics.FRICTION_ESTIMATE, LOCKSTEP_OUTPUT_QOS if lockstep else SENSOR_QOS)
         self.asm = SampleAssembler(("js", "p1", "p2"))
         self._last_key = None
         self._last_msg = None
@@ -71,6 +72,7 @@ class FrictionEstimatorNode(RawSensorInput, Node):
             m.name = [topics.PISTON_JOINT, topics.BRISTLE_JOINT]
         self.subscribe_sensors()
         self.get_logger().info(f"friction estimator ({b.values['velocity_estimator']}) at {rate:g} Hz")
+        warm_up(b.built["model"], None, self.dt, b.built["estimator"])
         freeze_gc()
 
     def _apply(self, changes, built) -> None:

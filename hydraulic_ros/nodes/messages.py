@@ -88,13 +88,17 @@ class SensorSamplePublisher:
     wake-up), one header stamp, sensor-data QoS, pre-serialized (:class:`~.cdr.SerializedTemplate`).
     ``publish_supply``: also ``supply/pressure``, when :meth:`publish` gets a supply value."""
 
-    def __init__(self, node, publish_supply: bool = True):
+    def __init__(self, node, publish_supply: bool = True, lockstep: bool = False):
+        """``lockstep``: reliable transient-local publishers (``qos.LOCKSTEP_STREAM_QOS``)."""
+        from .qos import LOCKSTEP_STREAM_QOS
+
         create = node.create_publisher
         S = SENTINELS
-        self.pub_joint = create(JointState, topics.JOINT_STATES, STREAM_QOS)
-        self.pub_p1 = create(FluidPressure, topics.CHAMBER_1_PRESSURE, STREAM_QOS)
-        self.pub_p2 = create(FluidPressure, topics.CHAMBER_2_PRESSURE, STREAM_QOS)
-        self.pub_ps = create(FluidPressure, topics.SUPPLY_PRESSURE, STREAM_QOS) if publish_supply else None
+        q = LOCKSTEP_STREAM_QOS if lockstep else STREAM_QOS
+        self.pub_joint = create(JointState, topics.JOINT_STATES, q)
+        self.pub_p1 = create(FluidPressure, topics.CHAMBER_1_PRESSURE, q)
+        self.pub_p2 = create(FluidPressure, topics.CHAMBER_2_PRESSURE, q)
+        self.pub_ps = create(FluidPressure, topics.SUPPLY_PRESSURE, q) if publish_supply else None
         self._js = SerializedTemplate(make_joint_state(0.0, S[0], S[1]), S[:2])
         self._p1 = SerializedTemplate(make_pressure(0.0, S[0], "chamber_1"), S[:1])
         self._p2 = SerializedTemplate(make_pressure(0.0, S[0], "chamber_2"), S[:1])
@@ -153,11 +157,14 @@ class RawSensorInput:
     _js_index = 0
 
     def subscribe_sensors(self) -> None:
-        from .qos import SENSOR_QOS_LATEST
+        """Best effort keep-last-1; with ``use_sim_time`` (lockstep) reliable transient-local depth 1
+        (``qos.LOCKSTEP_INPUT_QOS``: the sample plant_sim waits on is never lost)."""
+        from .qos import LOCKSTEP_INPUT_QOS, SENSOR_QOS_LATEST
 
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, SENSOR_QOS_LATEST, raw=True)
-        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, self._on_p1, SENSOR_QOS_LATEST, raw=True)
-        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, SENSOR_QOS_LATEST, raw=True)
+        q = LOCKSTEP_INPUT_QOS if self.get_parameter("use_sim_time").value else SENSOR_QOS_LATEST
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_js, q, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_1_PRESSURE, self._on_p1, q, raw=True)
+        self.create_subscription(FluidPressure, topics.CHAMBER_2_PRESSURE, self._on_p2, q, raw=True)
 
     def _on_js(self, b) -> None:
         try:

@@ -124,16 +124,23 @@ class Param:
         return value, None
 
     def descriptor(self) -> ParameterDescriptor:
+        """The ROS descriptor (what ``ros2 param describe`` prints): description with the unit, the
+        range, read-only. An open lower bound (``low_open``) is expressed exactly: the range starts at
+        the next double above ``low`` (``ros2 param describe`` shows e.g. "Min value: 5e-324" for > 0,
+        and rclpy itself refuses ``low``), and the constraints text says "> low"."""
         unit = f" [{self.unit}]" if self.unit else ""
         d = ParameterDescriptor(description=f"{self.description}{unit}", read_only=self.read_only)
         if self.choices:
             d.additional_constraints = "one of: " + ", ".join(self.choices)
+        elif self.low is not None or self.high is not None:
+            d.additional_constraints = f"allowed: {self.range_text()}"
         if self.type is float and (self.low is not None or self.high is not None):
             lo = -math.inf if self.low is None else float(self.low)
+            lo = math.nextafter(lo, math.inf) if self.low_open and self.low is not None else lo
             hi = math.inf if self.high is None else float(self.high)
             d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
         elif self.type is int and (self.low is not None or self.high is not None):
-            lo = -2**63 if self.low is None else int(self.low)
+            lo = -2**63 if self.low is None else int(self.low) + (1 if self.low_open else 0)
             hi = 2**63 - 1 if self.high is None else int(self.high)
             d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
         return d

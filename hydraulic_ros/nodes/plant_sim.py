@@ -114,7 +114,7 @@ from ..model.sensors import PositionLag
 from .param_table import (
     Param, ParamTable, build_plant_parameters, build_sensor_artefacts, plant_defaults, plant_model_params, sensor_params,
 )
-from .qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS_LATEST
+from .qos import CLOCK_QOS, COMMAND_QOS, LOCKSTEP_INPUT_QOS
 from .realtime import apply_realtime_from_env, freeze_gc
 from .spin import run_node
 
@@ -188,8 +188,10 @@ class PlantSim(Node):
         self.sensor_chain = b.built["sensor"]
         self._supply_every, self._clock_every = b.built["decimation"]
 
-        self.sensors = SensorSamplePublisher(self, v["publish_supply"])
-        self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command, COMMAND_QOS)
+        lockstep = self.clock_mode == "lockstep"
+        self.sensors = SensorSamplePublisher(self, v["publish_supply"], lockstep=lockstep)
+        self.create_subscription(Float64, topics.VALVE_COMMAND, self._on_command,
+                                 LOCKSTEP_INPUT_QOS if lockstep else COMMAND_QOS)
         self._wall_stamps = not self.get_parameter("use_sim_time").value
         self.commands = 0
 
@@ -222,11 +224,12 @@ class PlantSim(Node):
         self._t_published = 0.0
         self._pace_ref = None  # (wall monotonic s, simulated s) the lockstep_max_speed pace counts from
         self.resends = 0  # lockstep samples published again because no answer came (logged)
+        self._wall, self._wall_sleep = time.monotonic, time.sleep  # wall clock of the pace, resends, watchdog (tests inject)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
-            self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, SENSOR_QOS_LATEST, raw=True)
+            self.create_subscription(JointState, topics.FRICTION_ESTIMATE, self._on_estimate, LOCKSTEP_INPUT_QOS, raw=True)
             self.create_timer(0.1, self._lockstep_tick, clock=wall)
             self._lockstep_advance_or_pause(first=True)
         else:
@@ -378,7 +381,7 @@ class PlantSim(Node):
         self._have_cmd = self._have_est = False
         self._pending = True
         self._publish_sample(stamp.sec, stamp.nanosec, self._last_meas)
-        self._t_published = time.monotonic()
+        self._t_published = self._wall()
 
     def _pace(self) -> None:
         """lockstep_max_speed: hold the next sample until its simulated time is due at that speed (a
@@ -386,13 +389,13 @@ class PlantSim(Node):
         speed = self.params_binding.built["pace"]
         if speed <= 0.0:
             return
-        now, t = time.monotonic(), self._sim_time()
+        now, t = self._wall(), self._sim_time()
         if self._pace_ref is None or now - self._pace_ref[0] - (t - self._pace_ref[1]) / speed > 0.1:
             self._pace_ref = (now, t)  # start, resume after a pause, or fallen behind: count from here
             return
         wait = self._pace_ref[0] + (t - self._pace_ref[1]) / speed - now
         if wait > 0.0:
-            time.sleep(wait)
+            self._wall_sleep(wait)
 
     def _lockstep_tick(self) -> None:
         # 10 Hz wall: late joiners learn the time. While running, the last /clock value again, never
@@ -402,10 +405,10 @@ class PlantSim(Node):
         if self._retry_due():
             self._lockstep_retry()
             self._lockstep_advance_or_pause()
-        elif self._pending and time.monotonic() - self._t_published > self.value("lockstep_resend_timeout"):
+        elif self._pending and self._wall() - self._t_published > self.value("lockstep_resend_timeout"):
             # best-effort sample (or its estimate) lost: same sample again (the state has not moved)
             self._publish_sample(*self._stamp_key, self._last_meas, resend=True)
-            self._t_published = time.monotonic()
+            self._t_published = self._wall()
             self.resends += 1
             self.get_logger().warning(f"lockstep: sample at t = {self._sim_time():.3f} s re-sent ({self.resends} in all): "
                                       f"no answer within {self.value('lockstep_resend_timeout'):g} s",
@@ -449,24 +452,27 @@ class PlantSim(Node):
                 if rem > 0:
                     time.sleep(rem * 1e-9)
             with self._lock:
-                now_s = time.monotonic()
-                if now_s - self._t_cmd > self.value("watchdog_timeout"):
-                    if not self._watchdog_tripped:
-                        self.get_logger().warning(f"watchdog: no valve command for {self.value('watchdog_timeout'):g} s: "
-                                                  "valve to 0 V")
-                        self._watchdog_tripped = True
-                    u = 0.0
-                else:
-                    if self._watchdog_tripped:
-                        self.get_logger().info("watchdog: valve commands resumed")
-                        self._watchdog_tripped = False
-                    u = self.u
+                u = self._watchdog(time.monotonic())
                 self.k += 1 + int(late)
             if self.failed is None:
                 self._advance(u, 1 + int(late))  # the plant moves through missed periods too
             elif self._retry_due():
                 self._advance(0.0)
         self._t_end = time.monotonic_ns()
+
+    def _watchdog(self, now: float) -> float:
+        """The command to hold for the next period at monotonic time ``now`` (s): the newest one, or
+        0 V when none came within ``watchdog_timeout`` (logged once per episode). Caller holds the lock."""
+        if now - self._t_cmd > self.value("watchdog_timeout"):
+            if not self._watchdog_tripped:
+                self.get_logger().warning(f"watchdog: no valve command for {self.value('watchdog_timeout'):g} s: "
+                                          "valve to 0 V")
+                self._watchdog_tripped = True
+            return 0.0
+        if self._watchdog_tripped:
+            self.get_logger().info("watchdog: valve commands resumed")
+            self._watchdog_tripped = False
+        return self.u
 
     def statistics(self) -> dict:
         n = min(self.k, self._pub_ns.size)

@@ -34,6 +34,20 @@ see an incompatible subscription: one warning, delivery unaffected).
 | :data:`ESTOP_QOS` | reliable | volatile | 10 | e-stop and e-stop reset |
 | :data:`STATUS_QOS` | reliable | volatile | 10 | ``bridge_diagnostics`` (1 Hz) |
 | :data:`CLOCK_QOS` | best effort | volatile | 1 | ``/clock`` as rclpy's TimeSource subscribes to it |
+| :data:`LOCKSTEP_STREAM_QOS` | reliable | transient local | 10000 | plant_sim's sensor publishers in lockstep |
+| :data:`LOCKSTEP_OUTPUT_QOS` | reliable | transient local | 10 | the command and the estimate of sim-time nodes (lockstep) |
+| :data:`LOCKSTEP_INPUT_QOS` | reliable | transient local | 1 | what a lockstep node waits for: the sim-time nodes' sensor readers, plant_sim's command and estimate readers |
+
+Lockstep (plant_sim ``clock_mode: lockstep``, the other nodes ``use_sim_time``) is a chain of
+one-shot messages: plant_sim publishes sample k and waits for its command (and estimate), which wait
+for the sample. A volatile reader that discovers its writer late loses what came before, and a
+best-effort one may lose it later; either would leave the chain waiting for a re-send after
+``lockstep_resend_timeout`` (the start was exactly that: the first sample re-sent in 1 of 1
+close-the-loop cycles). With reliable transient-local endpoints of depth 1 on the waiting side, the
+newest message is delivered whenever the reader matches (the writer's history) and repaired when
+lost: the start handshake of the lockstep cannot be missed. Only lockstep uses these (the real-time
+loop stays best effort keep-last-1; a rig never runs in sim time, so a late-joining bridge can never
+get an old command from a history).
 """
 from __future__ import annotations
 
@@ -69,6 +83,9 @@ STATUS_QOS = _profile(True, 10)  # bridge_diagnostics (1 Hz counters)
 # what rclpy's TimeSource subscribes with. (Reliable /clock was tried: a lost sample held every later
 # one back until the writer's heartbeat repaired it, stalling `setpoint sine` for ~250 ms.)
 CLOCK_QOS = _profile(False, 1)
+LOCKSTEP_STREAM_QOS = _profile(True, 10000, transient_local=True)
+LOCKSTEP_OUTPUT_QOS = _profile(True, 10, transient_local=True)
+LOCKSTEP_INPUT_QOS = _profile(True, 1, transient_local=True)
 
 class LatchedInput:
     """A setpoint-like input that hears every publisher and the last sample of transient-local ones.

@@ -71,7 +71,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from .. import topics
 from ..control.estimators import VELOCITY_METHODS, estimator_config
-from ..control.runtime import ControllerCore, FrictionEstimatorCore
+from ..control.runtime import ControllerCore, FrictionEstimatorCore, warm_up
 from ..control.sliding_mode import SlidingModeGains
 from ..topics import label_stamp, stamp_label
 from .cdr import SENTINELS, SerializedTemplate, parse_float64_multiarray_raw, serialize_float64_multiarray
@@ -79,7 +79,7 @@ from .messages import RawSensorInput, SampleAssembler
 from .param_table import (
     Param, ParamTable, build_plant_parameters, build_sensor_artefacts, plant_defaults, plant_model_params, sensor_params,
 )
-from .qos import COMMAND_QOS, STREAM_QOS, TRAJECTORY_LATCHED_QOS, TRAJECTORY_QOS, LatchedInput
+from .qos import COMMAND_QOS, LOCKSTEP_OUTPUT_QOS, STREAM_QOS, TRAJECTORY_LATCHED_QOS, TRAJECTORY_QOS, LatchedInput
 from .realtime import apply_realtime_from_env, freeze_gc
 from .spin import run_node
 
@@ -94,13 +94,13 @@ TRAJECTORY_KEEP = 128  # trajectory samples kept: at the 10 ms grid more than --
 # here still becomes a parameter (type and default from the dataclass, no range: the gains'
 # own validate() refuses bad values) -- add an entry for its description, unit and range.
 _GAIN_ENTRIES = {
-    "lambda1": Param("lambda1", float, None, "sliding surface coefficient of e' (eq. 6.14, > 0)", "1/s", low=0.0,
+    "lambda1": Param("lambda1", float, None, "sliding surface coefficient of e' (eq. 6.14, > 0)", "1/s", low=0.0, low_open=True,
                      high=1e6, rebuild="gains"),
-    "lambda2": Param("lambda2", float, None, "sliding surface coefficient of e (eq. 6.14, > 0)", "1/s^2", low=0.0,
+    "lambda2": Param("lambda2", float, None, "sliding surface coefficient of e (eq. 6.14, > 0)", "1/s^2", low=0.0, low_open=True,
                      high=1e9, rebuild="gains"),
-    "eta": Param("eta", float, None, "reaching gain, K = uncertainty_bound + eta (eq. 6.31, > 0)", "m/s^3", low=0.0,
+    "eta": Param("eta", float, None, "reaching gain, K = uncertainty_bound + eta (eq. 6.31, > 0)", "m/s^3", low=0.0, low_open=True,
                  high=1e9, rebuild="gains"),
-    "eps": Param("eps", float, None, "boundary-layer thickness of sat(s/eps) (> 0)", "m/s^2", low=0.0, high=1e6,
+    "eps": Param("eps", float, None, "boundary-layer thickness of sat(s/eps) (> 0)", "m/s^2", low=0.0, low_open=True, high=1e6,
                  rebuild="gains"),
     "switching_law": Param("switching_law", str, None, "switching function: sat (boundary layer) or sgn",
                            choices=("sat", "sgn"), rebuild="gains"),
@@ -237,7 +237,8 @@ class SmcController(RawSensorInput, Node):
         self.sensor = b.built["sensor"]
         self._note_uncompensated(self.params)
 
-        self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
+        self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND,
+                                             LOCKSTEP_OUTPUT_QOS if self.sim_time else COMMAND_QOS)
         self.pub_diag = self.create_publisher(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, STREAM_QOS)
         self.asm = SampleAssembler(("js", "p1", "p2"))
         self.subscribe_sensors()  # raw (serialized) subscriptions, read with struct (cdr.py)
@@ -270,6 +271,7 @@ class SmcController(RawSensorInput, Node):
         self.get_logger().info(f"smc_controller at {self.rate:g} Hz{' (sim time)' if self.sim_time else ''}: "
                                f"lambda1 {self.gains.lambda1:g}, lambda2 {self.gains.lambda2:g}, eta {self.gains.eta:g}, "
                                f"eps {self.gains.eps:g}, {self.gains.switching_law}; estimator {v['velocity_estimator']}")
+        warm_up(self.params, self.gains, self.period, b.built["estimator"])
         freeze_gc()
 
     # --- parameters (PARAMS) ------------------------------------------------------------
