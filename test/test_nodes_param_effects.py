@@ -140,15 +140,24 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         sent.clear()
         checked.add("stale_timeout_periods")
         # late samples (injected system clock): 4 ms old is on time at the default 5 periods, late at 3
+        assert node._hold == 100  # the stale cycle above started the hold (overrun_hold_periods)
+        node._hold = 0
         assert not node._overrun((50, 0), now_ns=50 * 10**9 + 4_000_000)
         set_ok(node, "max_sample_age_periods", 3.0)
+        set_ok(node, "overrun_hold_periods", 2)
         assert node._overrun((50, 1_000_000), now_ns=50 * 10**9 + 5_000_000) and node.late_cycles == 1
         assert node.skipped_cycles == 0  # consecutive stamps
-        assert not node._overrun((50, 4_000_000), now_ns=50 * 10**9 + 5_000_000)
-        assert node.skipped_cycles == 2  # 2 ms and 3 ms never came
+        # on time again (1 ms old), but 0 V is held for 2 on-time samples
+        assert [node._overrun((50, k * 1_000_000), now_ns=50 * 10**9 + (k + 1) * 1_000_000) for k in (2, 3, 4)] == [
+            True, False, False]
+        assert node._overrun((50, 8_000_000), now_ns=50 * 10**9 + 8_000_000)  # 4 periods after the last: late
+        assert node.skipped_cycles == 3 and node.late_cycles == 2  # 5, 6 and 7 ms never came
+        set_ok(node, "overrun_hold_periods", 0)
+        assert not node._overrun((50, 9_000_000), now_ns=50 * 10**9 + 9_000_000)  # no hold: the law again
         set_ok(node, "max_sample_age_periods", 5.0)
-        node._prev_ns = None
-        checked.add("max_sample_age_periods")
+        set_ok(node, "overrun_hold_periods", 100)
+        node._prev_ns, node._hold = None, 0
+        checked |= {"max_sample_age_periods", "overrun_hold_periods"}
         node.setpoint = 0.05
         node._traj = [(1.0, 0.06, 0.0, 0.0, 0.0)]
         assert node.reference(1.15)[0] == 0.05  # 0.15 s from the sample: beyond the default 0.1 s

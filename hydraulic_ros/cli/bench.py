@@ -1,7 +1,8 @@
 """hydraulic-bench: speed figures (benchmarks, not tests).
 
     hydraulic-bench sim [--json]       simulator: real-time factors, speed-up vs solve_ivp (Radau)
-    hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
+    hydraulic-bench loop [--json] [--load N]   node graph at 1 kHz over DDS: rate, latency, overruns, CPU
+    hydraulic-bench rig-step [--load N]        rig graph (emulator, bridge, controller) 20 mm step beside N busy processes
     hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
     hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
     hydraulic-bench daq-auth [--json]  cost per datagram of the DAQ link's MAC and replay window (us)
@@ -82,7 +83,7 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", "daq-auth"])
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", "daq-auth", "rig-step"])
     ap.add_argument("--count", type=int, default=40, help="false-alarms: clean generator recordings (default 40)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
@@ -92,7 +93,11 @@ def main_impl(argv=None) -> int:
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="loop: SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
                          "0 = normal scheduling); the estimator runs 10 below")
+    ap.add_argument("--load", type=int, default=None,
+                    help="loop, rig-step: busy processes beside the graph (loop default 0, rig-step 2)")
     args = ap.parse_args(argv)
+    if args.load is not None and not 0 <= args.load <= 16:
+        raise CliError(f"--load must be 0..16 busy processes, got {args.load}")
     if args.duration is not None and not args.duration > 0:
         raise CliError(f"--duration must be > 0 s, got {args.duration:g}")
     if args.what == "sim":
@@ -103,7 +108,12 @@ def main_impl(argv=None) -> int:
         if args.cpu_latency_us < -1 or (args.rt_priority is not None and not 0 <= args.rt_priority <= 99):
             raise CliError("--cpu-latency-us must be >= -1 and --rt-priority 0..99")
         res = run_loop_benchmark(duration_s=args.duration or 20.0, cpu_latency_us=args.cpu_latency_us,
-                                 rt_priority=args.rt_priority)
+                                 rt_priority=args.rt_priority, load=args.load or 0)
+    elif args.what == "rig-step":
+        from .bench_loop import run_rig_step
+
+        res = run_rig_step(load=2 if args.load is None else args.load, duration_s=args.duration or 8.0,
+                           rt_priority=args.rt_priority or 0)
     elif args.what == "lockstep":
         from .bench_loop import run_lockstep_benchmark
 

@@ -223,7 +223,7 @@ class LockstepGraph:
             nodes = [("plant_sim", pp)] + ([("friction_estimator", {"use_sim_time": True})] if with_estimator else [])
             for module, params in nodes + [("smc_controller", {"use_sim_time": True, **(controller_params or {})})]:
                 self.procs.append(start_module(f"hydraulic_ros.nodes.{module}", params=params, params_files=files,
-                                               namespace=self.namespace, log_dir=self.log_dir))
+                                               namespace=self.namespace, log_dir=self.log_dir, die_with_parent_=True))
             n = self.node
             ok = self.spin_until(lambda: n.count_subscribers(topics.JOINT_STATES) >= 2 + with_estimator
                                  and n.count_subscribers(topics.FRICTION_ESTIMATE) >= with_estimator
@@ -342,7 +342,7 @@ class LockstepGraph:
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
         p = start_module("hydraulic_ros.nodes.setpoint", args=args, params={"use_sim_time": True} if sim_time else None,
-                         namespace=self.namespace, log_dir=self.log_dir, name="setpoint")
+                         namespace=self.namespace, log_dir=self.log_dir, name="setpoint", die_with_parent_=True)
         self.procs.append(p)
         if wait:
             end = time.monotonic() + 30.0

@@ -24,10 +24,13 @@ complete sample.
 
 Overruns (real time, as ros2_control's controller manager counts them): a
 cycle on a sample older than ``max_sample_age_periods`` (its stamp against the
-system clock) is *late*: the estimator takes the sample, but the command is
-0 V (``sensor_stale`` = 1; one log line per episode), so the valve is never
-driven on old samples; sample periods missing between two stamps are
-*skipped*; 0 V commands of the stale check are *stale*. The three counts since
+system clock), or that many periods after the previous sample, is *late*: the
+estimator takes the sample, but the command is 0 V (``sensor_stale`` = 1; one
+log line per episode), and 0 V is held until ``overrun_hold_periods``
+consecutive samples were on time again, so the valve is never driven on old
+samples nor switched between the law and 0 V from sample to sample; sample
+periods missing between two stamps are *skipped*; 0 V commands of the stale
+check are *stale* (they start the same hold). The three counts since
 start are the last fields of every diagnostics message. On SIGINT/SIGTERM the
 controller publishes 0 V and waits (at most 0.5 s) for it to be acknowledged
 before it exits. (Removed in issue 12: the ``timer`` trigger and the
@@ -154,8 +157,10 @@ PARAMS = ParamTable(
     Param("stale_timeout_periods", int, 10, "periods without a complete sensor sample before 0 V (not with sim time)",
           low=1, high=100000, rebuild="stale_check"),
     Param("max_sample_age_periods", float, 5.0, "a sample older than this many periods when its cycle runs (stamp "
-          "against the system clock) is late: 0 V instead of the law's command (not with sim time)", low=0.0,
-          low_open=True, high=100000.0),
+          "against the system clock), or this many periods after the previous one, is late: 0 V instead of the "
+          "law's command (not with sim time)", low=0.0, low_open=True, high=100000.0),
+    Param("overrun_hold_periods", int, 100, "after a late or stale cycle, hold 0 V until this many consecutive "
+          "samples were on time (not with sim time; 0: only the late cycle itself)", low=0, high=100000),
     Param("setpoint_trajectory_timeout", float, 0.1, "use a setpoint_trajectory sample while its stamp is at most this "
           "far from the sensor sample; otherwise hold setpoint with derivatives 0", "s", low=0.0, high=10.0),
     Param("diagnostics_decimation", int, 1, "publish the diagnostics on every N-th cycle", low=1, high=100000),
@@ -265,6 +270,7 @@ class SmcController(RawSensorInput, Node):
         self.skipped_cycles = 0
         self.stale_cycles = 0
         self._prev_ns = None  # stamp (ns) of the previous cycle's sample
+        self._hold = 0  # on-time samples still needed before the law's command is used again
         self._t_cmd = SerializedTemplate(Float64(data=SENTINELS[0]), SENTINELS[:1], stamped=False)
         self._stale_timer = None
         self._start_stale_check()
@@ -368,6 +374,7 @@ class SmcController(RawSensorInput, Node):
                 self.stale = True
                 self.get_logger().warning(f"sensor data stale ({age * 1e3:.1f} ms without a complete sample): valve 0 V")
             self.stale_cycles += 1
+            self._hold = self.params_binding.values["overrun_hold_periods"]
             self.pub_cmd.publish(self._t_cmd.pack(0.0))
             diag = [0.0] * N_DIAG
             diag[D["sensor_stale"]] = 1.0
@@ -380,26 +387,35 @@ class SmcController(RawSensorInput, Node):
             float(self.late_cycles), float(self.skipped_cycles), float(self.stale_cycles))
 
     def _overrun(self, key, now_ns: int | None = None) -> bool:
-        """Real time only: count skipped periods before this sample; True when it is late (older than
-        ``max_sample_age_periods`` against the system clock, ``now_ns`` injectable for tests)."""
+        """Real time only: count skipped periods before this sample; True when the command must be 0 V: the
+        sample is late (older than ``max_sample_age_periods`` against the system clock, ``now_ns``
+        injectable for tests, or that many periods after the previous one), or fewer than
+        ``overrun_hold_periods`` on-time samples followed the last late or stale cycle."""
+        v = self.params_binding.values
         stamp_ns = key[0] * 1_000_000_000 + key[1]
+        gap = 1.0
         if self._prev_ns is not None:
-            missing = round((stamp_ns - self._prev_ns) * 1e-9 / self.period) - 1
-            if missing > 0:
-                self.skipped_cycles += missing
+            gap = (stamp_ns - self._prev_ns) * 1e-9 / self.period
+            if round(gap) > 1:
+                self.skipped_cycles += round(gap) - 1
         self._prev_ns = stamp_ns
         age = ((time.time_ns() if now_ns is None else now_ns) - stamp_ns) * 1e-9
-        late = age > self.params_binding.values["max_sample_age_periods"] * self.period
+        limit = v["max_sample_age_periods"]
+        late = age > limit * self.period or gap > limit
         if late:
             self.late_cycles += 1
-            if not self.late:
-                self.get_logger().warning(f"late sensor data ({age * 1e3:.1f} ms old > "
-                                          f"{self.params_binding.values['max_sample_age_periods']:g} periods): valve 0 V "
-                                          "until samples are on time again")
-        elif self.late:
-            self.get_logger().info(f"sensor data on time again: control resumed ({self.late_cycles} late cycles so far)")
+            if not self.late and self._hold == 0:
+                why = f"{age * 1e3:.1f} ms old" if age > limit * self.period else f"{gap:.1f} periods after the last"
+                self.get_logger().warning(f"late sensor data ({why}; limit {limit:g} periods): valve 0 V until "
+                                          f"{v['overrun_hold_periods']} samples are on time again")
+            self._hold = v["overrun_hold_periods"]
+        elif self._hold > 0:
+            self._hold -= 1
+            if self._hold == 0:
+                self.get_logger().info(f"sensor data on time again: control resumed ({self.late_cycles} late, "
+                                       f"{self.stale_cycles} stale cycles so far)")
         self.late = late
-        return late
+        return late or self._hold > 0
 
     def destroy_node(self):
         """Publish 0 V (and wait up to 0.5 s for its acknowledgement) before the node goes."""
