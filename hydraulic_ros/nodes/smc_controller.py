@@ -303,6 +303,8 @@ class SmcController(RawSensorInput, Node):
             self.estimator.set_config(built["estimator"])
         if "stale_check" in built:
             self._start_stale_check()
+        if "overrun_hold_periods" in changes:
+            self._hold = min(self._hold, changes["overrun_hold_periods"])  # a shorter hold applies at once
 
     @property
     def traj_timeout(self) -> float:
