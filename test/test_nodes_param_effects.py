@@ -140,7 +140,7 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         sent.clear()
         checked.add("stale_timeout_periods")
         # late samples (injected system clock): 4 ms old is on time at the default 5 periods, late at 3
-        assert node._hold == 100  # the stale cycle above started the hold (overrun_hold_periods)
+        assert node._hold == 20  # the stale cycle above started the hold (overrun_hold_periods)
         node._hold = 0
         assert not node._overrun((50, 0), now_ns=50 * 10**9 + 4_000_000)
         set_ok(node, "max_sample_age_periods", 3.0)
@@ -150,12 +150,13 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         # on time again (1 ms old), but 0 V is held for 2 on-time samples
         assert [node._overrun((50, k * 1_000_000), now_ns=50 * 10**9 + (k + 1) * 1_000_000) for k in (2, 3, 4)] == [
             True, False, False]
-        assert node._overrun((50, 8_000_000), now_ns=50 * 10**9 + 8_000_000)  # 4 periods after the last: late
-        assert node.skipped_cycles == 3 and node.late_cycles == 2  # 5, 6 and 7 ms never came
+        assert not node._overrun((50, 8_000_000), now_ns=50 * 10**9 + 8_000_000)  # a gap is not age: on time
+        assert node.skipped_cycles == 3 and node.late_cycles == 1  # 5, 6 and 7 ms never came
+        assert node._overrun((50, 9_000_000), now_ns=50 * 10**9 + 13_000_000) and node.late_cycles == 2  # 4 ms old
         set_ok(node, "overrun_hold_periods", 0)
-        assert not node._overrun((50, 9_000_000), now_ns=50 * 10**9 + 9_000_000)  # no hold: the law again
+        assert not node._overrun((50, 10_000_000), now_ns=50 * 10**9 + 10_000_000)  # no hold: the law again
         set_ok(node, "max_sample_age_periods", 5.0)
-        set_ok(node, "overrun_hold_periods", 100)
+        set_ok(node, "overrun_hold_periods", 20)
         node._prev_ns, node._hold = None, 0
         checked |= {"max_sample_age_periods", "overrun_hold_periods"}
         node.setpoint = 0.05

@@ -1,13 +1,20 @@
-"""The README's ROS 2 walkthrough, run command by command over real DDS (issue 12, "done when").
+"""The ROS 2 walkthrough of docs/guide/ros.md, run command by command over real DDS, in both installs'
+forms (issue 19 item 4).
 
-Every ```sh block after a ``<!-- ros-walkthrough NAME -->`` line in README.md is one test: its commands
+Every ```sh block after a ``<!-- ros-walkthrough NAME -->`` line in docs/guide/ros.md runs in one test,
+once per form: ``ros2`` (the page's own lines: ``ros2 run hydraulic_ros NAME`` for the package's
+executables, the colcon install) and ``pip`` (the plain-pip equivalents the page states once: NAME from
+the venv's bin folder, ``hydraulic-launch``/``hydraulic-param``/``hydraulic-lifecycle`` for ``ros2
+launch``/``param``/``lifecycle``). Its commands
 run in order in a scratch folder (``config/`` linked to the package's), a trailing ``&`` starts a
 background process that lives until the block ends. After each command the test checks what the README
 says it does (:func:`check`), on the graph itself: piston positions on ``NS/joint_states``, parameter
 values through the parameter services, the lifecycle state, and what the valve really gets (the device
 emulator's status reply).
 
-Where the ros2 CLI is not installed (the PyPI world) the ``ros2`` lines run through the package's
+In the ``ros2`` form, where the ros2 CLI is not installed (the PyPI world), ``ros2 run hydraulic_ros NAME``
+runs NAME's entry point (the module ``main`` that colcon's ``lib/hydraulic_ros/NAME`` calls;
+test_colcon_build checks those are installed) and the other ``ros2`` lines run through the package's
 equivalents: ``ros2 launch hydraulic_ros hydraulic_graph.launch.py ARGS`` as ``hydraulic-launch ARGS``,
 ``ros2 param``/``ros2 lifecycle`` as ``hydraulic-param``/``hydraulic-lifecycle`` (same arguments),
 ``ros2 topic pub --once TOPIC TYPE YAML`` as an rclpy publisher with default QoS (depth 10, reliable,
@@ -23,6 +30,7 @@ import shlex
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -46,15 +54,30 @@ TOOLS = {"setpoint": "hydraulic_ros.nodes.setpoint", "device_emulator": "hydraul
 TOL = 5e-4  # m, "the piston reaches the setpoint"
 
 
+PAGE = os.path.join(ROOT, "docs", "guide", "ros.md")
+VENV_BIN = os.path.dirname(sys.executable)  # the plain-pip install's console scripts
+FORMS = ("ros2", "pip")
+ROS2_TOOL = {"launch": "hydraulic-launch", "param": "hydraulic-param", "lifecycle": "hydraulic-lifecycle"}
+
+
 def walkthroughs() -> dict:
-    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    text = open(PAGE, encoding="utf-8").read()
     return {m.group(1): [ln.strip() for ln in m.group(2).splitlines() if ln.strip() and not ln.strip().startswith("#")]
             for m in re.finditer(r"<!-- ros-walkthrough (\w+) -->\s*```sh\n(.*?)```", text, re.S)}
 
 
-def test_readme_has_the_walkthroughs():
+def test_page_has_the_walkthroughs_in_the_colcon_form():
     w = walkthroughs()
-    assert list(w) == ["sim", "diagnose", "rig"] and len(w["sim"]) >= 12 and len(w["rig"]) >= 8
+    assert list(w) == ["sim", "diagnose", "rig"] and len(w["sim"]) >= 12 and len(w["rig"]) >= 9
+    # the package's executables through ros2 run (a colcon install has no bare `setpoint` on the PATH)
+    lines = [ln for block in w.values() for ln in block]
+    for name in ("setpoint", "device_emulator", "hydraulic-diagnose"):
+        assert all(ln.startswith("ros2 run hydraulic_ros ") for ln in lines if name in shlex.split(ln)[:4]), name
+    # and every one of them is an installed console script of the plain-pip form
+    for ln in lines:
+        tokens = shlex.split(ln)
+        if tokens[:3] == ["ros2", "run", "hydraulic_ros"]:
+            assert os.access(os.path.join(VENV_BIN, tokens[3]), os.X_OK), tokens[3]
 
 
 # --- the graph as the checks see it ---------------------------------------------------------------------
@@ -96,8 +119,8 @@ class Observer(RosHarness):
 
 # --- running one command ------------------------------------------------------------------------------
 class Walk:
-    def __init__(self, tmp_path, observer):
-        self.cwd, self.obs = tmp_path, observer
+    def __init__(self, tmp_path, observer, form="ros2"):
+        self.cwd, self.obs, self.form = tmp_path, observer, form
         if not (tmp_path / "config").exists():
             os.symlink(os.path.join(ROOT, "config"), tmp_path / "config")
         self.background: list[ChildProcess] = []
@@ -111,6 +134,15 @@ class Walk:
     def argv(self, tokens):
         """The command to run for README ``tokens`` (see the module docstring), or a callable."""
         tokens = [t.replace("49152", str(self.dev)).replace("49153", str(self.loc)) for t in tokens]
+        if tokens[:3] == ["ros2", "run", "hydraulic_ros"]:
+            if self.form == "pip":
+                return [os.path.join(VENV_BIN, tokens[3]), *tokens[4:]]
+            return tokens if REAL_ROS2 else module_command(TOOLS[tokens[3]], tokens[4:])
+        if self.form == "pip" and tokens[0] == "ros2" and tokens[1] in ROS2_TOOL:
+            args = tokens[4:] if tokens[1] == "launch" else tokens[2:]
+            if tokens[1] == "launch" and "plant:=hardware_bridge" in tokens:
+                args.append(f"params_file:={self.ports_file}")
+            return [os.path.join(VENV_BIN, ROS2_TOOL[tokens[1]]), *args]
         if tokens[:3] == ["ros2", "topic", "pub"] and not REAL_ROS2:
             return lambda: publish_once(tokens)  # rosidl_runtime_py (ros2 topic pub's YAML -> message) is not on PyPI
         if tokens[:3] == ["ros2", "launch", "hydraulic_ros"]:
@@ -188,6 +220,8 @@ def check(walk, line, result, state):
     """The README's claim for ``line`` (after it ran)."""
     obs = walk.obs
     tokens = [t for t in shlex.split(line) if t != "&"]
+    if tokens[:3] == ["ros2", "run", "hydraulic_ros"]:
+        tokens = tokens[3:]  # the checks judge what the executable does, whichever form ran it
     ns = namespace_of(tokens)
     if isinstance(result, ChildProcess):  # background: it came up
         time.sleep(0.2)
@@ -205,6 +239,10 @@ def check(walk, line, result, state):
             obs.spin_for(1.0)  # subscribed and matched
         return
     assert result.returncode == 0, (line, result.stdout[-3000:])
+    if tokens[:2] == ["device_emulator", "--make-key"]:
+        key = os.environ["HYDRAULIC_ROS_DAQ_KEY"]  # the test run's own key (rosutil): created or kept, mode 0600
+        assert os.stat(key).st_mode & 0o777 == 0o600 and "key" in result.stdout, result.stdout
+        return
     if tokens[:2] == ["ros2", "topic"] and tokens[3].endswith("/setpoint"):
         target = yaml.safe_load(tokens[-1])["data"]
         _moves_only(obs, state, ns, target)
@@ -226,7 +264,10 @@ def check(walk, line, result, state):
 
         assert "storage_identifier: mcap" in (walk.cwd / tokens[1] / "metadata.yaml").read_text()  # as ros2 bag writes
         rep = json.load(open(walk.cwd / tokens[tokens.index("--out") + 1] / "report.json"))
-        assert "verdict" in rep
+        # nothing is hidden in that plant: the verdict is none; the lockstep recording is gap-free at 1 ms
+        assert rep["verdict"]["effect"] == "none", rep["verdict"]
+        smp = rep["recording"]["sampling"]
+        assert smp["dt_s"] == pytest.approx(1e-3, rel=1e-9) and smp["lost_samples"] == 0, smp
         state["diagnosis"] = rep["verdict"]
     elif tokens[:3] == ["ros2", "lifecycle", "set"]:
         _lifecycle_check(walk, tokens[4], state)
@@ -275,7 +316,7 @@ def _lifecycle_check(walk, transition, state):
         state["activations"] = state.get("activations", 0) + 1
 
 
-def run_blocks(names, tmp_path):
+def run_blocks(names, tmp_path, form="ros2"):
     """Run the README blocks ``names`` in one scratch folder; each block's background processes are
     stopped (SIGINT, as Ctrl-C) at its end and must exit 0 without a traceback."""
     state = {}
@@ -283,7 +324,7 @@ def run_blocks(names, tmp_path):
         lines = walkthroughs()[name]
         namespaces = sorted({namespace_of(shlex.split(ln)) for ln in lines} | {"/hydraulic"})
         with Observer(namespaces) as obs:
-            walk = Walk(tmp_path, obs)
+            walk = Walk(tmp_path, obs, form)
             try:
                 for line in lines:
                     t0 = time.monotonic()
@@ -304,12 +345,14 @@ def run_blocks(names, tmp_path):
 
 
 @pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
-def test_readme_sim_namespaces_bag_and_diagnosis(tmp_path):
-    state = run_blocks(["sim", "diagnose"], tmp_path)
-    assert state["graphs"] == ["/hydraulic", "/cyl2"] and "effect" in state["diagnosis"]
+@pytest.mark.parametrize("form", FORMS)
+def test_walkthrough_sim_namespaces_bag_and_diagnosis(tmp_path, form):
+    state = run_blocks(["sim", "diagnose"], tmp_path, form)
+    assert state["graphs"] == ["/hydraulic", "/cyl2"] and state["diagnosis"]["effect"] == "none"
 
 
 @pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
-def test_readme_rig_lifecycle_and_estop(tmp_path):
-    state = run_blocks(["rig"], tmp_path)
+@pytest.mark.parametrize("form", FORMS)
+def test_walkthrough_rig_lifecycle_and_estop(tmp_path, form):
+    state = run_blocks(["rig"], tmp_path, form)
     assert state["activations"] == 2

@@ -24,8 +24,7 @@ complete sample.
 
 Overruns (real time, as ros2_control's controller manager counts them): a
 cycle on a sample older than ``max_sample_age_periods`` (its stamp against the
-system clock), or that many periods after the previous sample, is *late*: the
-estimator takes the sample, but the command is 0 V (``sensor_stale`` = 1; one
+system clock) is *late*: the estimator takes the sample, but the command is 0 V (``sensor_stale`` = 1; one
 log line per episode), and 0 V is held until ``overrun_hold_periods``
 consecutive samples were on time again, so the valve is never driven on old
 samples nor switched between the law and 0 V from sample to sample; sample
@@ -157,9 +156,9 @@ PARAMS = ParamTable(
     Param("stale_timeout_periods", int, 10, "periods without a complete sensor sample before 0 V (not with sim time)",
           low=1, high=100000, rebuild="stale_check"),
     Param("max_sample_age_periods", float, 5.0, "a sample older than this many periods when its cycle runs (stamp "
-          "against the system clock), or this many periods after the previous one, is late: 0 V instead of the "
-          "law's command (not with sim time)", low=0.0, low_open=True, high=100000.0),
-    Param("overrun_hold_periods", int, 100, "after a late or stale cycle, hold 0 V until this many consecutive "
+          "against the system clock) is late: 0 V instead of the law's command (not with sim time)", low=0.0,
+          low_open=True, high=100000.0),
+    Param("overrun_hold_periods", int, 20, "after a late or stale cycle, hold 0 V until this many consecutive "
           "samples were on time (not with sim time; 0: only the late cycle itself)", low=0, high=100000),
     Param("setpoint_trajectory_timeout", float, 0.1, "use a setpoint_trajectory sample while its stamp is at most this "
           "far from the sensor sample; otherwise hold setpoint with derivatives 0", "s", low=0.0, high=10.0),
@@ -391,7 +390,7 @@ class SmcController(RawSensorInput, Node):
     def _overrun(self, key, now_ns: int | None = None) -> bool:
         """Real time only: count skipped periods before this sample; True when the command must be 0 V: the
         sample is late (older than ``max_sample_age_periods`` against the system clock, ``now_ns``
-        injectable for tests, or that many periods after the previous one), or fewer than
+        injectable for tests), or fewer than
         ``overrun_hold_periods`` on-time samples followed the last late or stale cycle."""
         v = self.params_binding.values
         stamp_ns = key[0] * 1_000_000_000 + key[1]
@@ -403,12 +402,11 @@ class SmcController(RawSensorInput, Node):
         self._prev_ns = stamp_ns
         age = ((time.time_ns() if now_ns is None else now_ns) - stamp_ns) * 1e-9
         limit = v["max_sample_age_periods"]
-        late = age > limit * self.period or gap > limit
+        late = age > limit * self.period
         if late:
             self.late_cycles += 1
             if not self.late and self._hold == 0:
-                why = f"{age * 1e3:.1f} ms old" if age > limit * self.period else f"{gap:.1f} periods after the last"
-                self.get_logger().warning(f"late sensor data ({why}; limit {limit:g} periods): valve 0 V until "
+                self.get_logger().warning(f"late sensor data ({age * 1e3:.1f} ms old; limit {limit:g} periods): valve 0 V until "
                                           f"{v['overrun_hold_periods']} samples are on time again")
             self._hold = v["overrun_hold_periods"]
         elif self._hold > 0:
