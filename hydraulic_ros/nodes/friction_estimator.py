@@ -49,6 +49,25 @@ PARAMS = ParamTable(
 
 
 class FrictionEstimatorNode(RawSensorInput, Node):
+    """The LuGre friction / velocity observer as a node (module docstring).
+
+    Subscribes to ``joint_states`` (x_p m) and both chamber pressures (Pa); publishes
+    ``friction_estimate`` (x_hat m, v_hat m/s, z m, z' m/s, F_f N, F_lugre N) with the sample's stamp,
+    once per sample (a re-sent lockstep sample gets the cached estimate again).
+
+    Parameters
+    ----------
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Notes
+    -----
+    ROS parameters: :data:`PARAMS` (``velocity_estimator``, ``observer_bandwidth`` rad/s,
+    ``velocity_filter_time_constant`` s, the plant model; ``sample_rate`` Hz read-only). Not a
+    lifecycle node. With ``use_sim_time`` its input and output are the lockstep's reliable
+    transient-local profiles (``qos.py``).
+    """
+
     PROGRAM = "friction_estimator"
 
     def __init__(self, **node_kwargs):

@@ -165,6 +165,27 @@ def _decimation(v) -> tuple[int, int]:
 
 
 class PlantSim(Node):
+    """The simulated cylinder behind the hardware bridge's topics (module docstring).
+
+    Publishes ``joint_states`` (x_p m, x_v V), ``chamber_1/pressure``, ``chamber_2/pressure`` and
+    ``supply/pressure`` (Pa gauge), one stamp per sample, and in lockstep ``/clock``; subscribes to
+    ``valve_command`` (V) and, in lockstep, ``friction_estimate``.
+
+    Parameters
+    ----------
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Notes
+    -----
+    ROS parameters: :data:`PARAMS` (``clock_mode`` realtime | lockstep, ``sample_rate`` Hz,
+    ``initial_position`` m, the true plant and sensor chain, the watchdog in s, the lockstep's
+    ``run_until`` s, ``lockstep_resend_timeout`` s and ``lockstep_max_speed``). Not a lifecycle node:
+    it samples from construction on (realtime) or holds sample 0 until ``run_until`` lets it run
+    (lockstep). On stop (:meth:`destroy_node`, SIGINT/SIGTERM) its valve goes to 0 V and the latency
+    log is written.
+    """
+
     PROGRAM = "plant_sim"
 
     def __init__(self, **node_kwargs):
