@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import os
+import random
 import sys
 import tempfile
 import time
@@ -191,8 +192,12 @@ class LockstepGraph:
         from ..nodes.realtime import CpuWakeupLatency
 
         self._latency = CpuWakeupLatency(0)
+        # a lockstep graph owns /clock of its ROS domain: without ROS_DOMAIN_ID set it runs in a domain of its
+        # own (a second graph, another user's nodes or a test in the default domain cannot cross-talk with it)
+        self.domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.SystemRandom().randint(101, 232))
+        self._env = {"ROS_DOMAIN_ID": str(self.domain_id)}
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=self.domain_id)
         try:
             self.low_latency = bool(low_latency) and self._latency.__enter__()
             self.node = rclpy.create_node("graph_demo_recorder", namespace=self.namespace, context=self.context)
@@ -223,7 +228,8 @@ class LockstepGraph:
             nodes = [("plant_sim", pp)] + ([("friction_estimator", {"use_sim_time": True})] if with_estimator else [])
             for module, params in nodes + [("smc_controller", {"use_sim_time": True, **(controller_params or {})})]:
                 self.procs.append(start_module(f"hydraulic_ros.nodes.{module}", params=params, params_files=files,
-                                               namespace=self.namespace, log_dir=self.log_dir, die_with_parent_=True))
+                                               namespace=self.namespace, log_dir=self.log_dir, die_with_parent_=True,
+                                               env=self._env))
             n = self.node
             ok = self.spin_until(lambda: n.count_subscribers(topics.JOINT_STATES) >= 2 + with_estimator
                                  and n.count_subscribers(topics.FRICTION_ESTIMATE) >= with_estimator
@@ -342,7 +348,8 @@ class LockstepGraph:
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
         p = start_module("hydraulic_ros.nodes.setpoint", args=args, params={"use_sim_time": True} if sim_time else None,
-                         namespace=self.namespace, log_dir=self.log_dir, name="setpoint", die_with_parent_=True)
+                         namespace=self.namespace, log_dir=self.log_dir, name="setpoint", die_with_parent_=True,
+                         env=self._env)
         self.procs.append(p)
         if wait:
             end = time.monotonic() + 30.0
