@@ -16,6 +16,10 @@ subclass, and ``main(args=None)`` that returns ``run_node(MyNode, args)``::
 
 Startup errors (a parameter out of range, a port in use, a bad file) end the
 process with one line on stderr and exit code 2; SIGINT/SIGTERM end it with 0.
+A node also stops cleanly (SIGINT to itself, Linux ``PR_SET_PDEATHSIG``) when
+the process that started it dies: the real ``ros2 launch`` exits on SIGTERM
+without stopping its children (measured: the controller went on commanding
+10 V), and a node must never outlive its launcher still driving the valve.
 Executor: rclpy's EventsExecutor (one thread, the lowest per-callback cost we
 measured), spun with a finite timeout (see :func:`run_node`).
 """
@@ -60,6 +64,18 @@ def forward_package_warnings(name: str) -> None:
     root.propagate = False
 
 
+def _stop_with_parent(parent: int) -> None:
+    """SIGINT to this process when ``parent`` dies (Linux; elsewhere nothing)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGINT)  # PR_SET_PDEATHSIG
+    except OSError:
+        return
+    if os.getppid() != parent:  # it died before the request was in place
+        os.kill(os.getpid(), signal.SIGINT)
+
+
 def run_node(node_factory: Callable[[], object], args=None) -> int:
     """Init rclpy, build the node, spin it on an EventsExecutor, shut down cleanly.
 
@@ -83,6 +99,10 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
 
     def _on_signal(_sig, _frame):
         stop["flag"] = True
+
+    parent = os.getppid()
+    if parent != 1:
+        _stop_with_parent(parent)
 
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
