@@ -10,15 +10,21 @@ Topic ``setpoint`` (relative: ``/hydraulic/setpoint`` by default, ``--ros-args
 position, m), published reliable, transient local, depth 1 (the controller
 subscribes reliable + volatile, which meets every publisher, and takes the last
 sample of a transient-local one when it starts later: ``nodes/qos.py``).
-``step`` waits until a subscriber (the controller) is matched, publishes,
-waits for the acknowledgement and exits;
+Every start is a handshake, never a timed wait: ``step`` waits until the
+controller's transient-local reader for its publisher (``qos.LatchedInput``)
+is matched, publishes, waits until the controller acknowledged the sample and
+exits;
 ``sine`` publishes ``offset + amplitude sin(omega t + phase)`` sampled at
 ``--rate`` Hz (t from the first sample, node clock: wall time, or simulated
 time with ``use_sim_time``) for ``--duration`` s and exits; the controller
 holds the last value.
 
-``sine`` also publishes, with every sample, ``setpoint_trajectory``
-(std_msgs/Float64MultiArray, reliable, volatile, depth 64, one sample every 10 ms): ``data = [x_d, x_d', x_d'', x_d''']`` (m, m/s, m/s^2, m/s^3, the
+``sine`` waits until the controller's transient-local trajectory reader is
+matched, publishes its first samples and waits for their acknowledgement
+before the sine goes on (then it logs ``sine started``: the lockstep driver
+waits for that line). ``sine`` also publishes, with every sample,
+``setpoint_trajectory`` (std_msgs/Float64MultiArray, reliable, transient
+local, depth 64, one sample every 10 ms): ``data = [x_d, x_d', x_d'', x_d''']`` (m, m/s, m/s^2, m/s^3, the
 analytic derivatives of the sine), ``layout.dim[0].label`` =
 ``stamp=SEC.NANOSEC``, the node-clock time the sample belongs to. The
 controller extrapolates it to each sensor sample while it is fresh and so
