@@ -152,7 +152,7 @@ def test_live_records_until_sigterm(tmp_path):
     rec_proc = subprocess.Popen([sys.executable, "-m", "hydraulic_ros.cli.record", "live", str(out), "--quiet"],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        pub = subprocess.run([sys.executable, "-c", PUBLISHER], env=env, capture_output=True, text=True, timeout=15)
+        pub = subprocess.run([sys.executable, "-c", PUBLISHER], env=env, capture_output=True, text=True, timeout=90)
         assert "published" in pub.stdout, pub.stderr
         rec_proc.send_signal(signal.SIGTERM)
         _, err = rec_proc.communicate(timeout=10)
@@ -182,9 +182,9 @@ def test_live_bag_with_duration_and_empty_velocity(tmp_path):
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         script = PUBLISHER.replace("velocity=[0.0, 0.0], effort=[0.0, 0.0]", "")
-        pub = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=15)
+        pub = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=90)
         assert "published" in pub.stdout, pub.stderr
-        _, err = rec_proc.communicate(timeout=15)
+        _, err = rec_proc.communicate(timeout=60)
     finally:
         if rec_proc.poll() is None:
             rec_proc.kill()

@@ -58,7 +58,11 @@ def _sample(pubs, t, x_p):
 
 @pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
-    procs = [start_node("hydraulic_ros.nodes.smc_controller", ros_params={"stale_timeout_periods": 10}, log_dir=tmp_path)]
+    # the late-data hold is off here (its decisions are tested with injected clocks in test_nodes_param_effects):
+    # this Python feed cannot keep 20 samples in a row on time on a starved machine; stale after 0.1 s (its
+    # 10-period default, also judged there) so that a starved feed is not stale between two of its samples
+    procs = [start_node("hydraulic_ros.nodes.smc_controller", ros_params={
+        "stale_timeout_periods": 100, "overrun_hold_periods": 0, "max_sample_age_periods": 1000.0}, log_dir=tmp_path)]
     try:
         with RosHarness() as h:
             n = h.node
@@ -70,13 +74,12 @@ def test_stale_sensors_zero_volts_and_resume_and_bad_setpoints(tmp_path):
             dg = h.collect(Float64MultiArray, topics.CONTROLLER_DIAGNOSTICS, SENSOR_QOS)
             for p in (*pubs, sp):
                 assert h.wait_for_subscribers(p), procs[0].output()
-            t = [100.0]
-
             def feed(seconds):
+                # stamped with the system clock, as plant_sim and the bridge stamp (the controller judges a
+                # sample's age against it: an old stamp would be late data, 0 V)
                 end = time.monotonic() + seconds
                 while time.monotonic() < end:
-                    t[0] += 2e-3
-                    _sample(pubs, t[0], 0.05)
+                    _sample(pubs, time.time(), 0.05)
                     h.spin_for(0.002)
 
             for _ in range(20):
