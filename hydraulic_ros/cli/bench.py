@@ -4,6 +4,8 @@
     hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
     hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
     hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
+    hydraulic-bench identify-sweep | compensation-sweep | close-loop-sweep [--seeds N] [--json]
+                                       accuracy figures over noise seeds (bench_accuracy.py)
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import time
 
 import numpy as np
 
+from . import bench_accuracy
 from .common import CliError, OneLineParser, print_json, run_cli
 
 
@@ -81,7 +84,7 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
 
 def main_impl(argv=None) -> int:
     ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms"])
+    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", *bench_accuracy.COMMANDS])
     ap.add_argument("--count", type=int, default=40, help="false-alarms: clean generator recordings (default 40)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
@@ -91,10 +94,13 @@ def main_impl(argv=None) -> int:
     ap.add_argument("--rt-priority", type=int, default=None,
                     help="loop: SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
                          "0 = normal scheduling); the estimator runs 10 below")
+    bench_accuracy.add_options(ap)
     args = ap.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         raise CliError(f"--duration must be > 0 s, got {args.duration:g}")
-    if args.what == "sim":
+    if args.what in bench_accuracy.COMMANDS:
+        res = bench_accuracy.run(args.what, args)
+    elif args.what == "sim":
         res = bench_sim(args.duration or 10.0)
     elif args.what == "loop":
         from .bench_loop import run_loop_benchmark

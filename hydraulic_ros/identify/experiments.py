@@ -112,6 +112,61 @@ def friction_step_recordings(params, amplitudes=FRICTION_STEP_AMPLITUDES, both_d
     return recs
 
 
+#: the bulk-modulus experiment's sines (thesis 3.5): (amplitude V, frequency Hz), 6 s each from 30 mm
+BULK_MODULUS_SINES = ((3.0, 0.5), (6.0, 1.0))
+#: friction values 20-50 % off the thesis rig's, the start of the friction-map accuracy runs on the
+#: project's own simulator (README, Tools: friction)
+FRICTION_NOMINAL_OFF = {"alpha0": 70.0, "alpha1": 230.0, "alpha2": 1100.0, "v_s": 4.0e-3, "sigma0": 6.0e4,
+                        "sigma1": 5.0e3}
+
+
+def bulk_modulus_recordings(params, seed: int = 0, sensors: SensorModel | None = None, n_sub: int = 2,
+                            duration: float = 6.0):
+    """The sinusoidal open-loop tests of the bulk-modulus experiment (:data:`BULK_MODULUS_SINES`).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The true plant.
+    seed : int
+        Noise seed of the first recording; recording ``k`` uses ``seed + k``.
+    sensors : SensorModel, optional
+        Sensor chain (default ``SensorModel.typical()``).
+    n_sub : int
+        Initial substeps per 1 ms sample of the simulator.
+    duration : float
+        Length of each recording [s].
+
+    Returns
+    -------
+    list of Recording
+    """
+    return [simulate_recording(params, sine_command(a, f, duration), initial_position=0.03, sensors=sensors,
+                               seed=seed + k, source=f"sine-{a:g}V-{f:g}Hz", n_sub=n_sub)
+            for k, (a, f) in enumerate(BULK_MODULUS_SINES)]
+
+
+def nominal_off(truth, friction_off: dict | None = None, beta_scale: float = 1.1, cv_scale: float = 0.9):
+    """The identification's start parameters: ``truth`` with the friction of ``friction_off`` (default
+    :data:`FRICTION_NOMINAL_OFF`) and beta, Cv scaled (10 % off by default), geometry and mass exact.
+
+    Parameters
+    ----------
+    truth : PlantParameters
+        The plant the recordings come from.
+    friction_off : dict, optional
+        Friction parameters of the start point (SI units: N, N s/m, m/s, N/m).
+    beta_scale, cv_scale : float
+        Factors on the true bulk modulus [Pa] and valve coefficient.
+
+    Returns
+    -------
+    PlantParameters
+    """
+    off = FRICTION_NOMINAL_OFF if friction_off is None else friction_off
+    return truth.replace(**off, beta=beta_scale * truth["beta"], Cv=cv_scale * truth["Cv"])
+
+
 def _truncate(rec: Recording, n: int) -> Recording:
     cols = {c: getattr(rec, c)[:n] for c in ("t", "u", "x_v", "x_p", "p1", "p2")}
     out = Recording(**cols, source=rec.source)
