@@ -14,15 +14,18 @@ from hydraulic_ros.recording import read_thesis_table, write_recording_csv
 
 
 def test_table_a1_valve_constants():
+    """README (Tools): tau 0.51 ms, tau_d 0.515 ms, -3 dB bandwidth 304.5 Hz, eq. 3.3 fits 5.9x better
+    than eq. 3.2. Fixed data (the thesis' table), no seeds: each at its printed precision (half a unit
+    of the last digit; measured 0.5098 ms, 0.5151 ms, 304.51 Hz, 5.89x)."""
     r = identify_valve_frf(read_thesis_table("A1"))
     tau, tau_d = r.estimates["tau"].value, r.estimates["tau_d"].value
-    assert tau == pytest.approx(0.56e-3, rel=0.2)
-    assert tau_d == pytest.approx(0.5e-3, rel=0.2)
-    assert r.estimates["bandwidth_hz"].value == pytest.approx(300, rel=0.1)
+    assert abs(tau - 0.51e-3) <= 0.005e-3, tau
+    assert abs(tau_d - 0.515e-3) <= 0.0005e-3, tau_d
+    assert abs(r.estimates["bandwidth_hz"].value - 304.5) <= 0.05, r.estimates["bandwidth_hz"].value
     assert np.isfinite(r.estimates["tau"].stderr) and r.estimates["tau"].stderr < 0.2 * tau
-    # eq. 3.3 fits better than eq. 3.2, and by a clear factor
+    # eq. 3.3 fits better than eq. 3.2, by the README's factor
     assert r.details["better_model"].startswith("first order + delay")
-    assert r.details["residual_ratio"] > 2
+    assert abs(r.details["residual_ratio"] - 5.9) <= 0.05, r.details["residual_ratio"]
     assert any("5 V" in n for n in r.notes)
 
 
@@ -30,7 +33,9 @@ def test_valve_frf_cli_writes_loadable_yaml(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["valve-frf", "thesis:A1", "--out", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["tau"] == pytest.approx(0.56e-3, rel=0.2) and "bandwidth_hz" in d
+    want = identify_valve_frf(read_thesis_table("A1")).estimates
+    assert d["tau"] == pytest.approx(want["tau"].value, rel=1e-9) and d["bandwidth_hz"] == pytest.approx(
+        want["bandwidth_hz"].value, rel=1e-9)
     p = load_parameters(str(out / "valve-frf.yaml"))
     assert p["tau"] == pytest.approx(d["tau"]) and p["beta"] == load_parameters()["beta"]
     assert (out / "valve-frf.png").stat().st_size > 1000
