@@ -3,60 +3,54 @@ sine, and the same effect in the controller's model brings the tracking back.
 
 The plant here has passive friction (sigma1 300 N s/m, inside the LuGre bound alpha2 alpha0/alpha1 =
 445): on the thesis' sigma1 1e4 the sine error is the stick-slip limit cycle (~1 mm whatever the
-model; README, Closing the loop) and would hide what a compensation does. Figures measured with
-this file's runs (noise seed 1): no effect 0.0147 mm sine RMS; null bias 0.072 -> 0.0144, deadband
-0.147 -> 0.0160, load spring 0.180 -> 0.0118, asymmetry 0.412 -> 0.0240, leak 0.074 -> 0.0152,
-direction-dependent friction 0.105 -> 0.0110 mm. Payload is not here: README, Closing the loop.
+model; README, Closing the loop) and would hide what a compensation does. Payload is not here:
+README, Closing the loop.
+
+Tolerances from the noise seeds 1-20 (``hydraulic-bench compensation-sweep --seeds 20 --json``,
+docs/results/accuracy.md; clean, before and after runs of one seed share its noise): each figure's
+three-sigma bound over the seeds (mean -+ 3 sd), rounded outward; the worst seed in brackets.
+Clean plant 0.0126-0.0163 mm (bound 0.018 mm). Before, per effect, two-sided (the README's
+figures are these means). Drop of the sine RMS, per effect: null bias >= 76 % (78.2 %, seed 6),
+deadband 86 % (87.8 %, 6), spring 93 % (93.4 %, 1), asymmetry 89 % (90.6 %, 20), leak 75 % (77.3 %,
+6), direction-dependent friction 89 % (89.4 %, 7): "75-94 %". After over clean: asymmetry <= 3.1x
+(2.72x, seed 20), the others <= 1.2x (1.12x, deadband, seed 13). The old claim "within 2x of the
+clean plant" held for asymmetry on seed 1 (1.63x) but not on 8 of the 20 seeds. The suite runs
+seeds 1-8 (13 runs of 16 s per seed, ~2 s).
 """
 import math
 
 import numpy as np
 import pytest
 
-from hydraulic_ros.cli.graph_demo import SINE, default_gains, sine_metrics
-from hydraulic_ros.control.references import Sine
+from hydraulic_ros.cli.bench_accuracy import COMPENSATION_EFFECTS, compensation_case
 from hydraulic_ros.control.sliding_mode import DEADBAND_SMOOTHING, valve_precompensation
 from hydraulic_ros.exceptions import ParameterError
 from hydraulic_ros.model.parameters import load_parameters
 from hydraulic_ros.model.sensors import PositionLag, SensorArtefacts
-from hydraulic_ros.sim.closed_loop import SensorModel, simulate_closed_loop
 
 BASE = load_parameters().replace(sigma1=300.0)
-START = 0.05
-OFFSET = START + 0.02 - SINE["amplitude"] * math.sin(SINE["phase"])
+SEEDS = range(1, 9)
+MAX_CLEAN_M = 0.018e-3
+# effect: (before [m] (the seeds' mean), its three-sigma relative bound, least drop, most after / clean)
+FIGURES = {
+    "valve_null_bias": (0.0723e-3, 0.02, 0.76, 1.2),
+    "deadband_width": (0.1472e-3, 0.01, 0.86, 1.2),
+    "load_spring_stiffness": (0.1775e-3, 0.02, 0.93, 1.2),
+    "asymmetry_ratio": (0.4120e-3, 0.005, 0.89, 3.1),
+    "leakage_coefficient": (0.0742e-3, 0.04, 0.75, 1.2),
+    "friction_direction_ratio": (0.1049e-3, 0.01, 0.89, 1.2),
+}
 
 
-def sine_rms(plant, model) -> float:
-    """Sine tracking RMS [m] of the thesis step (4 s) and sine (12 s), after the sine's first second."""
-    r = simulate_closed_loop(plant, default_gains(), Sine(offset=OFFSET, t0=4.0, **SINE), 16.0, initial_position=START,
-                             n_sub=2, model_params=model, sensors=SensorModel.typical(), seed=1)
-    m = r.t >= 4.0
-    return sine_metrics(r.t[m], r["x_p_true"][m], r["x_ref"][m])["rms_error_m"]
-
-
-@pytest.fixture(scope="module")
-def clean_rms():
-    return sine_rms(BASE, BASE)
-
-
-@pytest.mark.parametrize("effect", [
-    dict(valve_null_bias=0.12),
-    dict(deadband_width=0.25),
-    dict(load_spring_stiffness=4000.0, load_spring_position=0.07),
-    dict(asymmetry_ratio=0.8),
-    dict(leakage_coefficient=1.5e-12),
-    dict(friction_direction_ratio=1.4),
-], ids=lambda d: next(iter(d)))
-def test_effect_in_the_model_restores_the_tracking(effect, clean_rms):
-    plant = BASE.replace(**effect)
-    before = sine_rms(plant, BASE)
-    after = sine_rms(plant, plant)
-    assert clean_rms < 0.03e-3  # the passive plant tracks the sine to tens of micrometres
-    # the effect costs tracking (at least 4x the clean run; measured least: bias 4.9x), and its compensation removes at least
-    # 75 % of the error and comes within 2x of the clean run (measured worst: 0.20 and 1.63x)
-    assert before > 4 * clean_rms, (before, clean_rms)
-    assert after < 0.25 * before, (before, after)
-    assert after < 2.0 * clean_rms, (after, clean_rms)
+@pytest.mark.parametrize("effect", COMPENSATION_EFFECTS, ids=lambda d: next(iter(d)))
+def test_effect_in_the_model_restores_the_tracking(effect):
+    before_m, before_rel, min_drop, max_after_over_clean = FIGURES[next(iter(effect))]
+    for s in SEEDS:
+        r = compensation_case(effect, s)
+        assert r["clean_m"] < MAX_CLEAN_M, (s, r)
+        assert r["before_m"] == pytest.approx(before_m, rel=before_rel), (s, r)
+        assert r["drop"] >= min_drop, (s, r)
+        assert r["after_over_clean"] <= max_after_over_clean, (s, r)
 
 
 def test_neutral_model_is_the_thesis_law():

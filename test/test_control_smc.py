@@ -35,24 +35,49 @@ def params():
     return load_parameters()
 
 
-def test_step_meets_thesis(params):
+# The demo's figures (README, What the demo shows; ``hydraulic-demo --json``) are noise-free and
+# deterministic: ``hydraulic-bench demo-sweep --json`` gives the same step, chattering and thesis-eps
+# figures to every printed digit with the integrator's tolerances 3x and 10x tighter, so each is
+# asserted at its printed precision (half a unit of the last printed digit). The sine is
+# stick-slip: it moves with the integrator's tolerances (RMS 0.733-0.741 mm, max 4.00-4.09 mm at
+# x1, x0.3, x0.1), so its tolerance is that numerical spread, rounded outward. With sensor noise
+# (seeds 1-10, docs/results/accuracy.md) the step settles in 1.133-1.166 s and the sine's RMS is
+# 0.54-0.74 mm: the README's figures are the noise-free run's.
+def _printed(value, text: str, scale: float = 1.0) -> bool:
+    """``value`` (SI) times ``scale`` rounds to ``text``: within half a unit of its last digit."""
+    mantissa = text.lower().split("e")[0]
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    exponent = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
+    return abs(value * scale - float(text)) <= 0.5 * 10.0 ** (exponent - decimals) * (1 + 1e-9)
+
+
+def test_step_at_the_readme_figures(params):
+    """20 mm step, eps 1.0: 2 % settling 1.13 s, overshoot 1.7 %, steady-state error 0.005 mm (thesis:
+    about 1 s, no steady-state error)."""
     _, m = tr.run_step(params, tr.STEP_GAINS_1KHZ)
-    assert 0.8 < m["settling_time_s"] < 1.5  # thesis: about 1 s
-    assert m["steady_state_error_m"] < 5e-5  # thesis: < 0.05 mm
-    assert m["overshoot_pct"] < 5.0
+    assert _printed(m["settling_time_s"], "1.13"), m
+    assert _printed(m["overshoot_pct"], "1.7"), m
+    assert _printed(m["steady_state_error_m"], "0.005", 1e3), m
 
 
-def test_sine_is_tracked(params):
+def test_sine_at_the_readme_figures(params):
+    """20 mm, 0.5 rad/s sine, eta 5e4, eps 5.0, after 1 s: RMS 0.74 mm, max 4.1 mm (module note)."""
     _, m = tr.run_sine(params, tr.SINE_GAINS_1KHZ)
-    assert m["rms_error_m"] < 1.5e-3
-    assert m["max_error_m"] < 5e-3
+    assert 0.725e-3 <= m["rms_error_m"] <= 0.75e-3, m
+    assert 3.95e-3 <= m["max_error_m"] <= 4.15e-3, m
 
 
-def test_boundary_layer_cuts_chattering_tenfold(params):
+def test_boundary_layer_cuts_chattering_38x(params):
+    """TV(u) of the sgn law 784 V/s against the sat law's 20.5 V/s: 38x less (the boundary layer's
+    job: >= 10x); with the thesis' eps 0.1 at 1 kHz the step settles in 1.21 s but the layer cuts
+    chattering only 4.9x (the numerics note of plant-model.md)."""
     c = tr.chattering(params, tr.STEP_GAINS_1KHZ)
-    assert c["ratio"] >= 10.0
-    # with the thesis' eps = 0.1 at 1 kHz it does not (the numerics note of plant-model.md)
-    assert tr.chattering(params, tr.THESIS_STEP_GAINS)["ratio"] < 10.0
+    assert _printed(c["tv_sgn_per_s"], "784") and _printed(c["tv_sat_per_s"], "20.5"), c
+    assert _printed(c["ratio"], "38"), c
+    t = tr.chattering(params, tr.THESIS_STEP_GAINS)
+    assert _printed(t["ratio"], "4.9"), t
+    _, m = tr.run_step(params, tr.THESIS_STEP_GAINS)
+    assert _printed(m["settling_time_s"], "1.21"), m
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +119,49 @@ def test_robustness_reasons_are_computed(robustness_cases):
     no_release_misses = [k for k, c in by.items() if not c.smc.meets and not c.smc.released]
     assert no_release_misses == [(1e5, 1.25)]
     assert by[(1e5, 1.25)].smc_eps05.steady_state_error_m < 1e-4 < by[(1e5, 1.25)].smc.steady_state_error_m
+
+
+# README's robustness table (sigma1 N s/m, stiction scale): reach s, released J, then steady-state
+# error / RMS error in mm of the SMC (eps 1.0), the SMC with eps 0.5 and P, as printed. Every cell
+# but one is the same to the printed digit at the integrator's tolerances x1, x0.3, x0.1
+# (``hydraulic-bench demo-sweep``); P at sigma1 8e5, stiction x1.25 (energy-releasing, the piston
+# flung to a stroke end) moves with them: 74.9-79.0 / 51.0-55.1 mm (README said 77.5 / 53.1).
+ROBUSTNESS_TABLE = {
+    (100.0, 0.75): ("0.96", "0", "0.000", "4.28", "0.000", "4.28", "0.000", "4.41"),
+    (100.0, 1.25): ("1.02", "0", "0.000", "4.45", "0.000", "4.45", "0.000", "4.59"),
+    (300.0, 0.75): ("0.96", "0", "0.000", "4.28", "0.000", "4.28", "0.000", "4.42"),
+    (300.0, 1.25): ("1.02", "0", "0.000", "4.45", "0.000", "4.45", "0.000", "4.59"),
+    (1.64e3, 0.75): ("0.96", "0", "0.000", "4.31", "0.000", "4.31", "0.000", "4.44"),
+    (1.64e3, 1.25): ("1.02", "0", "0.000", "4.49", "0.000", "4.49", "0.000", "4.62"),
+    (1e4, 0.75): ("0.96", "0", "0.0001", "4.44", "0.000", "4.44", "0.000", "4.54"),
+    (1e4, 1.25): ("1.02", "0", "0.0001", "4.68", "0.000", "4.68", "0.000", "4.78"),
+    (1e5, 0.75): ("0.99", "8.1e3", "6.61", "13.26", "0.122", "8.71", "5.64", "20.02"),
+    (1e5, 1.25): ("1.08", "0", "0.173", "6.25", "0.038", "6.28", "0.078", "6.27"),
+    (8e5, 0.75): ("2.27", "2.4e5", "83.7", "72.4", "83.7", "72.4", "82.7", "73.2"),
+    (8e5, 1.25): ("3.11", "5.3e5", "90.1", "72.1", "90.1", "72.1", None, None),
+}
+SMC_RELEASED_J = {(1e5, 0.75): "3.9e3", (8e5, 0.75): "2.4e5", (8e5, 1.25): "5.3e5"}  # the SMC run's own
+
+
+def test_robustness_table_at_the_readme_figures(robustness_cases):
+    by = {(c.sigma1, c.stiction_scale): c for c in robustness_cases}
+    assert set(by) == set(ROBUSTNESS_TABLE)
+    for key, row in ROBUSTNESS_TABLE.items():
+        c = by[key]
+        reach, released, *mm = row
+        assert _printed(c.reach_time_s, reach), (key, c.reach_time_s)
+        if released == "0":
+            assert not c.friction_released_energy, (key, c.friction_released_energy_j)
+        else:
+            assert _printed(c.friction_released_energy_j, released), (key, c.friction_released_energy_j)
+        got = (c.smc.steady_state_error_m, c.smc.rms_error_m, c.smc_eps05.steady_state_error_m,
+               c.smc_eps05.rms_error_m, c.p.steady_state_error_m, c.p.rms_error_m)
+        for want, value in zip(mm, got):
+            assert want is None or _printed(value, want, 1e3), (key, want, value * 1e3)
+    p = by[(8e5, 1.25)].p
+    assert 74.8 <= p.steady_state_error_m * 1e3 <= 79.1 and 50.9 <= p.rms_error_m * 1e3 <= 55.2, p
+    for key, want in SMC_RELEASED_J.items():
+        assert _printed(by[key].smc.released_energy_j, want), (key, by[key].smc.released_energy_j)
 
 
 def test_estimate_catch_up_equals_waiting(params):
