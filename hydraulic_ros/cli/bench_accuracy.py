@@ -234,8 +234,10 @@ def friction_shared(folder: str) -> dict:
         raw = json.load(fh)
     truth = {n: float(raw[n]) for n in FRICTION_NAMES if n in raw}
     truth["stiction_N"] = truth["alpha0"] + truth["alpha1"]
+    t0 = time.perf_counter()
     _, recs = _load_inputs("friction-map", [steps])
     whole = friction_errors(identify_friction_map(recs, load_parameters(), progress=lambda m: None), truth)
+    whole["wall_s"] = time.perf_counter() - t0  # reading the 22 files and the identification (no plot)
     steady = identify_friction_map(steady_parts(steps), load_parameters(), progress=lambda m: None)
     st = friction_errors(steady, truth)
     st["unidentified"] = [n for n in FRICTION_NAMES if not steady.estimates[n].identified]
