@@ -21,7 +21,8 @@ share a noise realisation (an experiment of ``k`` recordings seeds them ``seed .
   sensor noise over seeds.
 - **compensation-sweep**: each compensable effect hidden in the passive plant, the thesis step
   and sine in process with the controller's model without and with the effect
-  (``test_control_compensation.py``).
+  (``test_control_compensation.py``); the null bias and the deadband also on the thesis plant,
+  where the step's steady-state error is what a compensation shows.
 - **close-loop-sweep**: the close-the-loop cycle's in-process twin (``run_close_the_loop_in_process``)
   for each effect and seed. It runs the diagnosis, so its figures move with the diagnosis code.
 """
@@ -350,54 +351,84 @@ def demo_sweep(n_seeds: int = 10) -> dict:
 
 
 # -- controller compensation (in process) ---------------------------------------------------------
-def compensation_sine_rms(plant, model, seed: int) -> float:
-    """Sine tracking RMS [m] of the thesis step (4 s) and sine (12 s), after the sine's first second,
-    with typical sensor noise of ``seed`` (``plant`` the truth, ``model`` the controller's)."""
+def compensation_run(plant, model, seed: int) -> dict:
+    """The close-the-loop cycle's references in process (the thesis step, 4 s, then the sine, 12 s)
+    with typical sensor noise of ``seed``; ``plant`` the truth, ``model`` the controller's. Returns
+    the cycle's metrics (:func:`~.close_loop.tracking_metrics`): ``{"step": ..., "sine": ...}``."""
     from ..control.references import Sine
     from ..sim.closed_loop import SensorModel, simulate_closed_loop
-    from .close_loop import SINE_OFFSET, START, STEP_DURATION
-    from .graph_demo import SINE, default_gains, sine_metrics
+    from .close_loop import SINE_DURATION, SINE_OFFSET, START, STEP_DURATION, tracking_metrics
+    from .graph_demo import SINE, default_gains
 
-    r = simulate_closed_loop(plant, default_gains(), Sine(offset=SINE_OFFSET, t0=STEP_DURATION, **SINE), 16.0,
-                             initial_position=START, n_sub=2, model_params=model, sensors=SensorModel.typical(),
-                             seed=seed)
-    m = r.t >= STEP_DURATION
-    return sine_metrics(r.t[m], r["x_p_true"][m], r["x_ref"][m])["rms_error_m"]
+    r = simulate_closed_loop(plant, default_gains(), Sine(offset=SINE_OFFSET, t0=STEP_DURATION, **SINE),
+                             STEP_DURATION + SINE_DURATION, initial_position=START, n_sub=2, model_params=model,
+                             sensors=SensorModel.typical(), seed=seed)
+    return tracking_metrics(r.t, r["x_p_true"])[0]
 
 
-@functools.lru_cache(maxsize=64)
-def _clean_rms(seed: int) -> float:
+@functools.lru_cache(maxsize=128)
+def _clean_run(seed: int, sigma1: float | None) -> dict:
+    base = _compensation_base(sigma1)
+    return compensation_run(base, base, seed)
+
+
+def _compensation_base(sigma1: float | None):
     from ..model.parameters import load_parameters
 
-    base = load_parameters().replace(sigma1=PASSIVE_SIGMA1)
-    return compensation_sine_rms(base, base, seed)
+    p = load_parameters()
+    return p if sigma1 is None else p.replace(sigma1=sigma1)
 
 
-def compensation_case(effect: dict, seed: int) -> dict:
-    """One effect and seed: clean, before (effect hidden) and after (effect in the model) sine RMS [m]."""
-    from ..model.parameters import load_parameters
+def compensation_case(effect: dict, seed: int, sigma1: float | None = PASSIVE_SIGMA1) -> dict:
+    """One effect and seed: the clean plant, the effect hidden (before) and the effect also in the
+    controller's model (after). Sine RMS [m] after the sine's first second, step steady-state
+    error [m], and their ratios.
 
-    base = load_parameters().replace(sigma1=PASSIVE_SIGMA1)
+    Parameters
+    ----------
+    effect : dict
+        Extension parameters of the effect (PlantParameters names, SI units).
+    seed : int
+        Sensor-noise seed, shared by the three runs.
+    sigma1 : float or None
+        Bristle damping of plant and model [N s/m]; None: the package's (the thesis plant).
+
+    Returns
+    -------
+    dict
+    """
+    base = _compensation_base(sigma1)
     plant = base.replace(**effect)
-    clean = _clean_rms(seed)
-    before = compensation_sine_rms(plant, base, seed)
-    after = compensation_sine_rms(plant, plant, seed)
-    return {"clean_m": clean, "before_m": before, "after_m": after, "drop": 1.0 - after / before,
-            "after_over_clean": after / clean, "before_over_clean": before / clean}
+    runs = {"clean": _clean_run(seed, sigma1), "before": compensation_run(plant, base, seed),
+            "after": compensation_run(plant, plant, seed)}
+    out = {f"{k}_m": m["sine"]["rms_error_m"] for k, m in runs.items()}
+    out.update({f"{k}_step_sse_m": m["step"]["steady_state_error_m"] for k, m in runs.items()})
+    out.update(drop=1.0 - out["after_m"] / out["before_m"], after_over_clean=out["after_m"] / out["clean_m"],
+               before_over_clean=out["before_m"] / out["clean_m"])
+    return out
+
+
+COMPENSATION_FIGURES = ("clean_m", "before_m", "after_m", "drop", "after_over_clean", "before_over_clean",
+                        "clean_step_sse_m", "before_step_sse_m", "after_step_sse_m")
+#: the thesis plant's compensable step errors (README, Closing the loop: the step is what shows there)
+THESIS_STEP_EFFECTS = ({"valve_null_bias": 0.12}, {"deadband_width": 0.25})
 
 
 def compensation_sweep(n_seeds: int = 8) -> dict:
-    """Every effect of :data:`COMPENSATION_EFFECTS` over seeds ``1 .. n_seeds``."""
+    """Every effect of :data:`COMPENSATION_EFFECTS` on the passive plant, and those of
+    :data:`THESIS_STEP_EFFECTS` on the thesis plant, over seeds ``1 .. n_seeds``."""
     t0 = time.perf_counter()
     seeds = list(range(COMPENSATION_SEED0, COMPENSATION_SEED0 + n_seeds))
-    out = {"seeds": seeds, "effects": {}}
-    for eff in COMPENSATION_EFFECTS:
-        name = next(iter(eff))
-        _log(f"compensation {name}")
-        runs = {s: compensation_case(eff, s) for s in seeds}
-        out["effects"][name] = {k: spread({s: r[k] for s, r in runs.items()}, signed=(k != "drop"))
-                                for k in ("clean_m", "before_m", "after_m", "drop", "after_over_clean",
-                                          "before_over_clean")}
+    out = {"seeds": seeds}
+    for section, effects, sigma1 in (("effects", COMPENSATION_EFFECTS, PASSIVE_SIGMA1),
+                                     ("thesis_plant", THESIS_STEP_EFFECTS, None)):
+        out[section] = {}
+        for eff in effects:
+            name = next(iter(eff))
+            _log(f"compensation {name}, sigma1 {sigma1 or 'of the thesis'}")
+            runs = {s: compensation_case(eff, s, sigma1) for s in seeds}
+            out[section][name] = {k: spread({s: r[k] for s, r in runs.items()}, signed=(k != "drop"))
+                                  for k in COMPENSATION_FIGURES}
     out["wall_s"] = time.perf_counter() - t0
     return out
 
