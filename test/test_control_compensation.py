@@ -14,7 +14,7 @@ figures are these means). Drop of the sine RMS, per effect: null bias >= 76 % (7
 deadband 86 % (87.8 %, 6), spring 93 % (93.4 %, 1), asymmetry 89 % (90.6 %, 20), leak 75 % (77.3 %,
 6), direction-dependent friction 89 % (89.4 %, 7): "75-94 %". After over clean: asymmetry <= 3.1x
 (2.72x, seed 20), the others <= 1.2x (1.12x, deadband, seed 13). The old claim "within 2x of the
-clean plant" held for asymmetry on seed 1 (1.63x) but not on 8 of the 20 seeds. The suite runs
+clean plant" held for asymmetry on seed 1 (1.63x) but not on 13 of the 20 seeds. The suite runs
 seeds 1-8 (13 runs of 16 s per seed, ~2 s).
 """
 import math
