@@ -39,7 +39,8 @@ import time
 
 import numpy as np
 
-from .common import CliError, to_jsonable
+from ..jsonio import to_jsonable
+from .common import CliError
 
 #: the friction map's parameters (README table) and the bulk-modulus experiment's
 FRICTION_NAMES = ("alpha0", "alpha1", "alpha2", "v_s", "sigma0", "sigma1", "stiction_N")
