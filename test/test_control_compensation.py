@@ -22,7 +22,7 @@ import math
 import numpy as np
 import pytest
 
-from hydraulic_ros.cli.bench_accuracy import COMPENSATION_EFFECTS, compensation_case
+from hydraulic_ros.cli.bench_accuracy import COMPENSATION_EFFECTS, THESIS_STEP_EFFECTS, compensation_case
 from hydraulic_ros.control.sliding_mode import DEADBAND_SMOOTHING, valve_precompensation
 from hydraulic_ros.exceptions import ParameterError
 from hydraulic_ros.model.parameters import load_parameters
@@ -51,6 +51,26 @@ def test_effect_in_the_model_restores_the_tracking(effect):
         assert r["before_m"] == pytest.approx(before_m, rel=before_rel), (s, r)
         assert r["drop"] >= min_drop, (s, r)
         assert r["after_over_clean"] <= max_after_over_clean, (s, r)
+
+
+# The thesis plant (sigma1 1e4, stick-slip): the sine RMS is the limit cycle's (clean plant 0.88-1.51
+# mm over seeds 1-20), which no compensation changes; the step's steady-state error is what a
+# compensation shows (README, Closing the loop). Three-sigma bounds of seeds 1-20, or the worst
+# seed where that lies outside (a skewed spread), rounded outward; worst seed in brackets: clean
+# <= 0.023 mm (0.0226, seed 17); null bias before >= 0.077 mm (0.0789, seed 7), after <= 0.025 mm
+# (0.0230, seed 1); deadband before >= 0.038 mm (0.0386, seed 8; its three-sigma bound 0.039 is
+# above that seed), after <= 0.026 mm (0.0249, seed 4).
+THESIS_STEP = {"valve_null_bias": (0.077e-3, 0.025e-3), "deadband_width": (0.038e-3, 0.026e-3)}
+THESIS_CLEAN_STEP_M = 0.023e-3
+
+
+@pytest.mark.parametrize("effect", THESIS_STEP_EFFECTS, ids=lambda d: next(iter(d)))
+def test_thesis_plant_step_error_back_to_the_clean_level(effect):
+    least_before, most_after = THESIS_STEP[next(iter(effect))]
+    for s in SEEDS:
+        r = compensation_case(effect, s, sigma1=None)
+        assert r["clean_step_sse_m"] <= THESIS_CLEAN_STEP_M, (s, r)
+        assert r["before_step_sse_m"] >= least_before and r["after_step_sse_m"] <= most_after, (s, r)
 
 
 def test_neutral_model_is_the_thesis_law():
