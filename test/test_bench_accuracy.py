@@ -18,8 +18,9 @@ def test_spread_names_the_worst_seed_and_the_three_sigma_bound():
     assert s["min"] == -0.03 and s["max"] == 0.02 and s["mean"] == pytest.approx(0.0)
     sd = math.sqrt((0.01 ** 2 + 0.03 ** 2 + 0.02 ** 2) / 2)
     assert s["sd"] == pytest.approx(sd) and s["bound_3sd"] == pytest.approx(3 * sd)
-    d = ba.spread({1: 0.8, 2: 0.9}, signed=False)  # a figure that must be large: the least is the worst
+    d = ba.spread({1: 0.8, 2: 0.9}, worst="min")  # a figure that must be large: the least is the worst
     assert d["worst_seed"] == 1 and d["low_3sd"] == pytest.approx(0.85 - 3 * math.sqrt(0.005))
+    assert ba.spread({1: 0.8, 2: 0.9}, worst="max")["worst_seed"] == 2 and ba.spread({})["missing"] == []
 
 
 def test_seed_ranges_share_no_noise():

@@ -80,49 +80,71 @@ def _log(msg: str) -> None:
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
 
-def spread(per_seed: dict, signed: bool = True) -> dict:
+def spread(per_seed: dict, worst: str = "abs") -> dict:
     """Range of one figure over seeds.
 
     Parameters
     ----------
     per_seed : dict
         seed -> value (nan for a seed where the figure does not exist, e.g. unidentified).
-    signed : bool
-        True: the worst seed is the one of largest ``abs(value)`` (a relative error); False: of
-        smallest value (a figure that must be large, e.g. a drop).
+    worst : str
+        Which seed is the worst: ``"abs"`` the largest ``abs(value)`` (a signed error), ``"min"``
+        the smallest (a figure that must be large, e.g. a drop), ``"max"`` the largest (one that
+        must be small, e.g. an RMS error).
 
     Returns
     -------
     dict
         ``per_seed``, ``min``, ``max``, ``median``, ``mean``, ``sd`` (sample standard deviation),
-        ``worst`` (value) and ``worst_seed``, and the three-sigma bound: ``bound_3sd`` =
-        ``max(|mean - 3 sd|, |mean + 3 sd|)`` for a signed figure, ``low_3sd`` = ``mean - 3 sd`` for
-        one that must be large; nan seeds are listed under ``missing``.
+        ``worst`` (value), ``worst_seed`` and the three-sigma bounds ``low_3sd`` = mean - 3 sd,
+        ``high_3sd`` = mean + 3 sd, ``bound_3sd`` = max(|low_3sd|, |high_3sd|); seeds without a
+        value are listed under ``missing``.
     """
+    pick = {"abs": lambda d: max(d, key=lambda s: abs(d[s])), "min": lambda d: min(d, key=d.get),
+            "max": lambda d: max(d, key=d.get)}[worst]
     ok = {s: float(v) for s, v in per_seed.items() if v is not None and np.isfinite(v)}
     out = {"per_seed": {str(s): (None if v is None or not np.isfinite(v) else float(v)) for s, v in per_seed.items()},
            "missing": [s for s in per_seed if s not in ok]}
     if not ok:
         return out
     v = np.array(list(ok.values()))
-    worst = max(ok, key=lambda s: abs(ok[s])) if signed else min(ok, key=lambda s: ok[s])
+    w = pick(ok)
     sd = float(np.std(v, ddof=1)) if v.size > 1 else math.nan
     mean = float(np.mean(v))
     out.update(min=float(v.min()), max=float(v.max()), median=float(np.median(v)), mean=mean, sd=sd,
-               worst=ok[worst], worst_seed=worst)
-    if signed:
-        out["bound_3sd"] = max(abs(mean - 3 * sd), abs(mean + 3 * sd))
-    else:
-        out["low_3sd"] = mean - 3 * sd
+               worst=ok[w], worst_seed=w, low_3sd=mean - 3 * sd, high_3sd=mean + 3 * sd,
+               bound_3sd=max(abs(mean - 3 * sd), abs(mean + 3 * sd)))
     return out
 
 
 # -- identification --------------------------------------------------------------------------------
 def friction_seeds(n: int) -> list[int]:
+    """The friction-map sweep's first ``n`` seeds (22 recordings each: 100 apart).
+
+    Parameters
+    ----------
+    n : int
+        Number of seeds.
+
+    Returns
+    -------
+    list of int
+    """
     return [FRICTION_SEED0 + FRICTION_SEED_STEP * i for i in range(n)]
 
 
 def fluid_seeds(n: int) -> list[int]:
+    """The bulk-modulus sweep's first ``n`` seeds (two recordings each: 10 apart).
+
+    Parameters
+    ----------
+    n : int
+        Number of seeds.
+
+    Returns
+    -------
+    list of int
+    """
     return [FLUID_SEED0 + FLUID_SEED_STEP * i for i in range(n)]
 
 
@@ -166,8 +188,18 @@ def fluid_run(seed: int) -> dict:
 
 
 def friction_own_run(seed: int) -> dict:
-    """The friction map on the thesis rig simulated with ``seed`` (nominal friction off): per parameter
-    the relative error (nan if unidentified) and whether the 95 % interval holds the truth."""
+    """The friction map on the thesis rig simulated with ``seed`` (nominal friction off).
+
+    Parameters
+    ----------
+    seed : int
+        Noise seed of the first of the 22 valve-step recordings.
+
+    Returns
+    -------
+    dict
+        :func:`friction_errors` (relative errors, interval coverage) and ``segment_counts``.
+    """
     from ..identify import experiments as E
     from ..identify.friction_map import identify_friction_map
     from ..model.parameters import load_parameters
@@ -185,7 +217,21 @@ def _friction_truth(p) -> dict:
 
 
 def friction_errors(result, truth: dict) -> dict:
-    """``{"rel": {name: rel error or nan}, "covered": {name: truth inside the 95 % interval}}``."""
+    """Relative errors of a friction-map result against ``truth``.
+
+    Parameters
+    ----------
+    result : IdentResult
+        :func:`~hydraulic_ros.identify.friction_map.identify_friction_map`'s result.
+    truth : dict
+        name -> true value (SI) for :data:`FRICTION_NAMES`.
+
+    Returns
+    -------
+    dict
+        ``{"rel": {name: relative error, nan if unidentified}, "covered": {name: truth inside the
+        95 % interval, None if unidentified}}``.
+    """
     rel, covered = {}, {}
     for n in FRICTION_NAMES:
         e = result.estimates.get(n)
@@ -212,7 +258,21 @@ def shared_folder(path: str | None = None) -> str:
 
 
 def steady_parts(folder: str, names=FAST_STEPS, t_from: float = STEADY_FROM_S):
-    """The recordings ``names`` of ``folder`` from ``t_from`` s on (steady sliding only)."""
+    """The recordings ``names`` of ``folder`` from ``t_from`` on (steady sliding only).
+
+    Parameters
+    ----------
+    folder : str
+        The friction-steps folder.
+    names : sequence of str
+        File names in it.
+    t_from : float
+        Start of the kept part [s].
+
+    Returns
+    -------
+    list of Recording
+    """
     from ..recording import Recording, read_recording
 
     recs = []
@@ -226,7 +286,19 @@ def steady_parts(folder: str, names=FAST_STEPS, t_from: float = STEADY_FROM_S):
 
 def friction_shared(folder: str) -> dict:
     """The friction map of the shared friction-steps set (all 22 steps, base parameters the package's)
-    and of its fast steps' steady sliding alone, against the set's truth.json."""
+    and of its fast steps' steady sliding alone, against the set's truth.json.
+
+    Parameters
+    ----------
+    folder : str
+        The shared recordings folder (holding ``friction-steps/``).
+
+    Returns
+    -------
+    dict
+        ``truth``; ``whole_set`` and ``steady_sliding_only`` as :func:`friction_errors` (the
+        latter with ``unidentified``, the former with ``wall_s``, s).
+    """
     from ..identify.friction_map import identify_friction_map
     from ..model.parameters import load_parameters
     from .identify import _load_inputs
@@ -247,7 +319,21 @@ def friction_shared(folder: str) -> dict:
 
 
 def identify_sweep(n_seeds: int = 10, shared: str | None = None) -> dict:
-    """The identification figures of the README (module doc); ``n_seeds`` seeds for the simulated ones."""
+    """The identification figures of the README (module doc).
+
+    Parameters
+    ----------
+    n_seeds : int
+        Seeds of the simulated experiments (bulk modulus, friction map on the own simulator).
+    shared : str, optional
+        The shared recordings folder (:func:`shared_folder`).
+
+    Returns
+    -------
+    dict
+        ``valve_frf_thesis_A1``, ``bulk_modulus``, ``friction_map_own_simulator`` (spreads of the
+        relative errors), ``friction_map_shared``, ``wall_s``.
+    """
     from ..identify import experiments as E
     from ..identify.valve_frf import identify_valve_frf
     from ..recording import read_thesis_table
@@ -291,7 +377,19 @@ DEMO_SEED0 = 1
 
 
 def demo_figures(report: dict) -> dict:
-    """The README's demo figures from a :func:`~.demo.build_report` report (SI units)."""
+    """The README's demo figures from a report.
+
+    Parameters
+    ----------
+    report : dict
+        :func:`~.demo.build_report`'s report.
+
+    Returns
+    -------
+    dict
+        ``step``, ``sine``, ``chattering``, ``thesis_eps_step``, ``thesis_eps_chattering_ratio`` and
+        the ``robustness`` rows (SI units: s, %, m, V/s, J).
+    """
     out = {"step": dict(report["step"]), "sine": dict(report["sine"]), "chattering": dict(report["chattering"]),
            "thesis_eps_step": dict(report["thesis_gains"]["step"]),
            "thesis_eps_chattering_ratio": report["thesis_gains"]["chattering"]["ratio"]}
@@ -344,9 +442,10 @@ def demo_sweep(n_seeds: int = 10) -> dict:
         step[s] = tr.run_step(p, tr.STEP_GAINS_1KHZ, sensors=SensorModel.typical(), seed=s)[1]
         sine[s] = tr.run_sine(p, tr.SINE_GAINS_1KHZ, sensors=SensorModel.typical(), seed=s)[1]
     out["noise"] = {"seeds": seeds,
-                    **{f"step_{k}": spread({s: m[k] for s, m in step.items()})
+                    **{f"step_{k}": spread({s: m[k] for s, m in step.items()}, worst="max")
                        for k in ("settling_time_s", "overshoot_pct", "steady_state_error_m")},
-                    **{f"sine_{k}": spread({s: m[k] for s, m in sine.items()}) for k in ("rms_error_m", "max_error_m")}}
+                    **{f"sine_{k}": spread({s: m[k] for s, m in sine.items()}, worst="max")
+                       for k in ("rms_error_m", "max_error_m")}}
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -409,8 +508,11 @@ def compensation_case(effect: dict, seed: int, sigma1: float | None = PASSIVE_SI
     return out
 
 
-COMPENSATION_FIGURES = ("clean_m", "before_m", "after_m", "drop", "after_over_clean", "before_over_clean",
-                        "clean_step_sse_m", "before_step_sse_m", "after_step_sse_m")
+#: the compensation figures and their worst seed (spread's ``worst``): the effect must cost tracking
+#: (before: least is worst), the compensation must remove it (after: most is worst)
+COMPENSATION_FIGURES = {"clean_m": "max", "before_m": "min", "after_m": "max", "drop": "min",
+                        "after_over_clean": "max", "before_over_clean": "min", "clean_step_sse_m": "max",
+                        "before_step_sse_m": "min", "after_step_sse_m": "max"}
 #: the thesis plant's compensable step errors (README, Closing the loop: the step is what shows there)
 THESIS_STEP_EFFECTS = ({"valve_null_bias": 0.12}, {"deadband_width": 0.25})
 
@@ -428,7 +530,7 @@ def compensation_sweep(n_seeds: int = 8) -> dict:
             name = next(iter(eff))
             _log(f"compensation {name}, sigma1 {sigma1 or 'of the thesis'}")
             runs = {s: compensation_case(eff, s, sigma1) for s in seeds}
-            out[section][name] = {k: spread({s: r[k] for s, r in runs.items()}, signed=(k != "drop"))
+            out[section][name] = {k: spread({s: r[k] for s, r in runs.items()}, worst=COMPENSATION_FIGURES[k])
                                   for k in COMPENSATION_FIGURES}
     out["wall_s"] = time.perf_counter() - t0
     return out
@@ -436,11 +538,35 @@ def compensation_sweep(n_seeds: int = 8) -> dict:
 
 # -- close-the-loop cycle (in-process twin) ---------------------------------------------------------
 def cycle_seeds(n: int) -> list[int]:
+    """The close-the-loop sweep's first ``n`` noise seeds (three runs each: 10 apart).
+
+    Parameters
+    ----------
+    n : int
+        Number of seeds.
+
+    Returns
+    -------
+    list of int
+    """
     return [CYCLE_SEED0 + CYCLE_SEED_STEP * i for i in range(n)]
 
 
 def cycle_figures(r) -> dict:
-    """The figures of one :class:`~.close_loop.CycleResult` the README's tables state."""
+    """The figures of one cycle that the README's tables state.
+
+    Parameters
+    ----------
+    r : CycleResult
+        :func:`~.close_loop.run_close_the_loop_in_process`'s result.
+
+    Returns
+    -------
+    dict
+        Verdict (effect, leading, params), loaded parameters' relative errors against the hidden
+        ones, kept, refused, sine RMS and max error and step steady-state error before and after
+        [m], the sine RMS drop.
+    """
     v = r.verdict
     loaded = {k: r.loaded_params[k]["new"] / val - 1.0 for k, val in r.hidden.items()
               if k in r.loaded_params and val}
@@ -498,9 +624,9 @@ def close_loop_sweep(effects=None, n_seeds: int = 5, sigma1: float | None = PASS
                 verdicts[f["verdict"]] = verdicts.get(f["verdict"], 0) + 1
             out["effects"][eff] = {
                 "verdicts": verdicts, "right": sum(f["verdict"] == eff for f in runs.values()),
-                "sine_rms_drop": spread({s: f["sine_rms_drop"] for s, f in runs.items()}, signed=False),
-                "before_rms_m": spread({s: f["before_rms_m"] for s, f in runs.items()}),
-                "after_rms_m": spread({s: f["after_rms_m"] for s, f in runs.items()}),
+                "sine_rms_drop": spread({s: f["sine_rms_drop"] for s, f in runs.items()}, worst="min"),
+                "before_rms_m": spread({s: f["before_rms_m"] for s, f in runs.items()}, worst="max"),
+                "after_rms_m": spread({s: f["after_rms_m"] for s, f in runs.items()}, worst="max"),
                 "loaded_rel_error": {k: spread({s: f["loaded_rel_error"].get(k, math.nan) for s, f in runs.items()})
                                      for k in sorted({k for f in runs.values() for k in f["loaded_rel_error"]})},
                 "per_seed": {str(s): f for s, f in runs.items()}}
@@ -515,7 +641,13 @@ COMMANDS = ("identify-sweep", "demo-sweep", "compensation-sweep", "close-loop-sw
 
 
 def add_options(ap) -> None:
-    """The sweeps' options on hydraulic-bench's parser."""
+    """Add the sweeps' options to hydraulic-bench's parser.
+
+    Parameters
+    ----------
+    ap : argparse.ArgumentParser
+        The parser.
+    """
     ap.add_argument("--seeds", type=int, default=None,
                     help="sweeps: number of noise seeds (identify-sweep 10, demo-sweep 10, compensation-sweep 8, "
                          "close-loop-sweep 5)")
@@ -530,7 +662,20 @@ def add_options(ap) -> None:
 
 
 def run(what: str, args) -> dict:
-    """Run the sweep ``what`` with hydraulic-bench's parsed ``args``; one line on bad options."""
+    """Run the sweep ``what`` with hydraulic-bench's parsed ``args``.
+
+    Parameters
+    ----------
+    what : str
+        One of :data:`COMMANDS`.
+    args : argparse.Namespace
+        The parsed options (:func:`add_options`).
+
+    Returns
+    -------
+    dict
+        The sweep's figures. Raises :class:`CliError` (one line) on a bad option.
+    """
     if args.seeds is not None and not 1 <= args.seeds <= 50:
         raise CliError(f"--seeds must be 1..50, got {args.seeds}")
     if what == "identify-sweep":
