@@ -26,11 +26,11 @@ def test_spread_names_the_worst_seed_and_the_three_sigma_bound():
 def test_seed_ranges_share_no_noise():
     """An experiment of k recordings seeds them seed .. seed + k - 1 (a cycle: 3 runs): the sweeps'
     seeds are spaced wider than that."""
-    f = ba.friction_seeds(10)
+    f = ba.seed_range("friction", 10)
     assert f[0] == 500 and min(b - a for a, b in zip(f, f[1:])) >= 22  # 22 valve steps
-    b = ba.fluid_seeds(10)
+    b = ba.seed_range("fluid", 10)
     assert min(y - x for x, y in zip(b, b[1:])) >= len(BULK_MODULUS_SINES)
-    c = ba.cycle_seeds(5)
+    c = ba.seed_range("cycle", 5)
     assert c[0] == 1 and min(y - x for x, y in zip(c, c[1:])) >= 3
 
 

@@ -15,14 +15,14 @@ import json
 
 import pytest
 
-from hydraulic_ros.cli.bench_accuracy import fluid_recordings, fluid_run, fluid_seeds
+from hydraulic_ros.cli.bench_accuracy import fluid_recordings, fluid_run, seed_range
 from hydraulic_ros.cli.identify import main
 from hydraulic_ros.identify.bulk_modulus import identify_bulk_modulus
 from hydraulic_ros.model.parameters import load_parameters
 from hydraulic_ros.recording import write_recording_csv
 
 TOLERANCE = {"beta": 0.012, "Cv": 0.006}  # three-sigma bounds of the ten seeds (module doc)
-SEEDS = fluid_seeds(10)
+SEEDS = seed_range("fluid", 10)
 
 
 @pytest.fixture(scope="module")

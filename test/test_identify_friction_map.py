@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from shared_data import shared_recordings
 
-from hydraulic_ros.cli.bench_accuracy import FAST_STEPS, friction_own_run, friction_seeds, steady_parts
+from hydraulic_ros.cli.bench_accuracy import FAST_STEPS, friction_own_run, seed_range, steady_parts
 from hydraulic_ros.cli.identify import main
 from hydraulic_ros.identify.friction_map import identify_friction_map
 from hydraulic_ros.identify.friction_segments import LABELS, PRESLIDING_MULTIPLE
@@ -45,7 +45,7 @@ STEADY_REL = {"alpha0": 0.003, "alpha2": 0.013}
 # own simulator: three-sigma bounds of the ten seeds (module doc)
 OWN_REL = {"alpha0": 0.005, "alpha1": 0.008, "alpha2": 0.026, "v_s": 0.028, "sigma0": 0.007, "sigma1": 0.009,
            "stiction_N": 0.006}
-OWN_SEEDS = friction_seeds(5)
+OWN_SEEDS = seed_range("friction", 5)
 
 
 def _cli(argv):

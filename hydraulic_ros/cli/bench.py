@@ -4,7 +4,7 @@
     hydraulic-bench loop [--json]      node graph at 1 kHz over DDS: rate, latency, CPU
     hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
     hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
-    hydraulic-bench identify-sweep | compensation-sweep | close-loop-sweep [--seeds N] [--json]
+    hydraulic-bench identify-sweep | demo-sweep | compensation-sweep | close-loop-sweep [--seeds N] [--json]
                                        accuracy figures over noise seeds (bench_accuracy.py)
 """
 from __future__ import annotations

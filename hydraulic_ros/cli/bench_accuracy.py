@@ -47,10 +47,8 @@ FRICTION_NAMES = ("alpha0", "alpha1", "alpha2", "v_s", "sigma0", "sigma1", "stic
 FLUID_NAMES = ("beta", "Cv")
 #: first seeds of the sweeps and their spacing (an experiment of k recordings uses seed .. seed + k - 1;
 #: a close-the-loop cycle uses noise_seed, + 1, + 2 for its before, identification and after runs)
-FRICTION_SEED0, FRICTION_SEED_STEP = 500, 100
-FLUID_SEED0, FLUID_SEED_STEP = 10, 10
+SEED_RANGES = {"friction": (500, 100), "fluid": (10, 10), "cycle": (1, 10)}  # first seed, spacing
 COMPENSATION_SEED0 = 1
-CYCLE_SEED0, CYCLE_SEED_STEP = 1, 10
 #: the bulk-modulus runs' true plant against the base parameters the tool gets (nominal off)
 FLUID_TRUTH_SCALE = {"beta": 1.2, "Cv": 0.9}
 FLUID_N_SUB = 8
@@ -74,6 +72,25 @@ COMPENSATION_EFFECTS = (
 CLOSE_LOOP_EFFECTS = ("none", "valve_null_bias", "valve_deadband", "load_spring", "pressure_sensor_offset",
                       "payload_mass")
 PASSIVE_SIGMA1 = 300.0  # N s/m, inside the LuGre bound alpha2 alpha0 / alpha1 = 445 of the defaults
+
+
+def seed_range(sweep: str, n: int) -> list[int]:
+    """The first ``n`` seeds of a sweep: friction map (22 recordings a seed: 500, 600, ..), bulk
+    modulus (two: 10, 20, ..), close-the-loop cycle (three runs: 1, 11, 21, ..).
+
+    Parameters
+    ----------
+    sweep : str
+        ``"friction"``, ``"fluid"`` or ``"cycle"`` (:data:`SEED_RANGES`).
+    n : int
+        Number of seeds.
+
+    Returns
+    -------
+    list of int
+    """
+    first, step = SEED_RANGES[sweep]
+    return [first + step * i for i in range(n)]
 
 
 def _log(msg: str) -> None:
@@ -118,36 +135,6 @@ def spread(per_seed: dict, worst: str = "abs") -> dict:
 
 
 # -- identification --------------------------------------------------------------------------------
-def friction_seeds(n: int) -> list[int]:
-    """The friction-map sweep's first ``n`` seeds (22 recordings each: 100 apart).
-
-    Parameters
-    ----------
-    n : int
-        Number of seeds.
-
-    Returns
-    -------
-    list of int
-    """
-    return [FRICTION_SEED0 + FRICTION_SEED_STEP * i for i in range(n)]
-
-
-def fluid_seeds(n: int) -> list[int]:
-    """The bulk-modulus sweep's first ``n`` seeds (two recordings each: 10 apart).
-
-    Parameters
-    ----------
-    n : int
-        Number of seeds.
-
-    Returns
-    -------
-    list of int
-    """
-    return [FLUID_SEED0 + FLUID_SEED_STEP * i for i in range(n)]
-
-
 def fluid_truth(base):
     """The true plant of the bulk-modulus runs: ``base`` with beta and Cv off by :data:`FLUID_TRUTH_SCALE`."""
     return base.replace(**{k: s * base[k] for k, s in FLUID_TRUTH_SCALE.items()})
@@ -345,15 +332,15 @@ def identify_sweep(n_seeds: int = 10, shared: str | None = None) -> dict:
                                    "bandwidth_hz": v.estimates["bandwidth_hz"].value,
                                    "residual_ratio": v.details["residual_ratio"], "better_model": v.details["better_model"]}}
     _log(f"bulk modulus, {n_seeds} seeds")
-    runs = {s: fluid_run(s) for s in fluid_seeds(n_seeds)}
+    runs = {s: fluid_run(s) for s in seed_range("fluid", n_seeds)}
     out["bulk_modulus"] = {"setup": f"true beta x{FLUID_TRUTH_SCALE['beta']}, Cv x{FLUID_TRUTH_SCALE['Cv']} of the base "
-                                    f"parameters given to the tool; sines {FLUID_SEED_STEP} seeds apart; 16-bit ADCs; "
+                                    f"parameters given to the tool; sines {SEED_RANGES['fluid'][1]} seeds apart; 16-bit ADCs; "
                                     f"n_sub {FLUID_N_SUB}",
                            **{n: spread({s: r[n] for s, r in runs.items()}) for n in FLUID_NAMES},
                            **{f"{n}_stderr_rel": spread({s: r[f"{n}_stderr_rel"] for s, r in runs.items()})
                               for n in FLUID_NAMES}}
     runs = {}
-    for s in friction_seeds(n_seeds):
+    for s in seed_range("friction", n_seeds):
         _log(f"friction map, own simulator, seed {s}")
         runs[s] = friction_own_run(s)
     out["friction_map_own_simulator"] = {
@@ -537,21 +524,6 @@ def compensation_sweep(n_seeds: int = 8) -> dict:
 
 
 # -- close-the-loop cycle (in-process twin) ---------------------------------------------------------
-def cycle_seeds(n: int) -> list[int]:
-    """The close-the-loop sweep's first ``n`` noise seeds (three runs each: 10 apart).
-
-    Parameters
-    ----------
-    n : int
-        Number of seeds.
-
-    Returns
-    -------
-    list of int
-    """
-    return [CYCLE_SEED0 + CYCLE_SEED_STEP * i for i in range(n)]
-
-
 def cycle_figures(r) -> dict:
     """The figures of one cycle that the README's tables state.
 
@@ -606,7 +578,7 @@ def close_loop_sweep(effects=None, n_seeds: int = 5, sigma1: float | None = PASS
     if bad:
         raise CliError(f"--effects: unknown {', '.join(bad)}; known: {', '.join(known)}")
     eta = IDENTIFICATION_ETA if identification_eta is None else float(identification_eta)
-    seeds = cycle_seeds(n_seeds)
+    seeds = seed_range("cycle", n_seeds)
     t0 = time.perf_counter()
     out = {"sigma1": sigma1, "identification_eta": eta, "seeds": seeds, "effects": {}}
     work = tempfile.mkdtemp(prefix="close-loop-sweep-")
