@@ -1,11 +1,22 @@
-"""hydraulic-bench: speed figures (benchmarks, not tests).
+"""``hydraulic-bench``: the commands behind the project's figures (benchmarks, not tests).
 
-    hydraulic-bench sim [--json]       simulator: real-time factors, speed-up vs solve_ivp (Radau)
-    hydraulic-bench loop [--json] [--load N]   node graph at 1 kHz over DDS: rate, latency, overruns, CPU
-    hydraulic-bench rig-step [--load N]        rig graph (emulator, bridge, controller) 20 mm step beside N busy processes
-    hydraulic-bench lockstep [--json]  lockstep graph: simulated seconds per wall second
-    hydraulic-bench diagnose [--json]  full diagnosis of a 30 s recording: wall time / recording time
-    hydraulic-bench daq-auth [--json]  cost per datagram of the DAQ link's MAC and replay window (us)
+One sub-command per figure set (``hydraulic-bench NAME --help`` for its options; ``--json`` prints
+everything):
+
+    sim                 simulator: real-time factors, speed-up against solve_ivp (Radau), accuracy
+    loop                node graph at 1 kHz over DDS: rate, latency, overruns (--load N busy processes)
+    rig-step            emulator + bridge + controller, a 20 mm step under load: settled / stopped / oscillating
+    lockstep            lockstep graph: simulated seconds per wall second
+    daq-auth            cost per datagram of the DAQ link's MAC and replay window
+    diagnose            full diagnosis of a 30 s recording: wall time over recording time
+    shared              the diagnosis on every shared recording against its truth
+    sweep               the generator's proof cases over seeds (--set catalogue|extreme|small)
+    false-alarms        clean generator recordings (--sensors white|rig): verdicts other than none
+    pairs               two-effect generator recordings: right, partly right, wrong, missed
+    identify-sweep, demo-sweep, compensation-sweep, close-loop-sweep
+                        accuracy figures over noise seeds (bench_accuracy.py)
+
+Bad options: one line, exit 2 (:func:`.common.run_cli`).
 """
 from __future__ import annotations
 
@@ -15,6 +26,7 @@ import time
 
 import numpy as np
 
+from . import bench_accuracy
 from .common import CliError, OneLineParser, print_json, run_cli
 
 
@@ -81,86 +93,155 @@ def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
     }
 
 
-def main_impl(argv=None) -> int:
-    ap = OneLineParser(prog="hydraulic-bench", description="speed benchmarks")
-    ap.add_argument("what", choices=["sim", "loop", "lockstep", "diagnose", "false-alarms", "pairs", "sweep", "shared", "daq-auth", "rig-step"])
-    ap.add_argument("--set", choices=("catalogue", "extreme", "small"), default="catalogue",
-                    help="sweep: the proof set (hydraulic_ros/diagnose/proofs.py)")
-    ap.add_argument("--seeds", type=int, default=5, help="sweep: seeds per case (default 5)")
-    ap.add_argument("--count", type=int, default=None,
-                    help="false-alarms: clean generator recordings (default 40); pairs: pairs (default all 22)")
-    ap.add_argument("--sensors", choices=("white", "rig"), default=None,
-                    help="false-alarms, pairs: white sensor noise, or a rig's (AR(1) pressure noise with pole 0.95, "
-                         "spikes); default white for false-alarms, rig for pairs")
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--duration", type=float, default=None, help="seconds (sim: 10, loop: 20, lockstep: 8 simulated, false-alarms: 20 per recording)")
-    ap.add_argument("--cpu-latency-us", type=int, default=0,
-                    help="loop, lockstep: hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
-                         "does; 0 = polling idle, the default); -1: no request")
-    ap.add_argument("--rt-priority", type=int, default=None,
-                    help="loop: SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
-                         "0 = normal scheduling); the estimator runs 10 below")
-    ap.add_argument("--load", type=int, default=None,
-                    help="loop, rig-step: busy processes beside the graph (loop default 0, rig-step 2)")
-    args = ap.parse_args(argv)
-    if args.load is not None and not 0 <= args.load <= 16:
-        raise CliError(f"--load must be 0..16 busy processes, got {args.load}")
-    if args.duration is not None and not args.duration > 0:
+def _duration(args, default: float) -> float:
+    if args.duration is None:
+        return default
+    if not args.duration > 0:
         raise CliError(f"--duration must be > 0 s, got {args.duration:g}")
-    if args.what == "sim":
-        res = bench_sim(args.duration or 10.0)
-    elif args.what == "loop":
-        from .bench_loop import run_loop_benchmark
+    return args.duration
 
-        if args.cpu_latency_us < -1 or (args.rt_priority is not None and not 0 <= args.rt_priority <= 99):
-            raise CliError("--cpu-latency-us must be >= -1 and --rt-priority 0..99")
-        res = run_loop_benchmark(duration_s=args.duration or 20.0, cpu_latency_us=args.cpu_latency_us,
-                                 rt_priority=args.rt_priority, load=args.load or 0)
-    elif args.what == "rig-step":
-        from .bench_loop import run_rig_step
 
-        res = run_rig_step(load=2 if args.load is None else args.load, duration_s=args.duration or 8.0,
-                           rt_priority=args.rt_priority or 0)
-    elif args.what == "lockstep":
-        from .bench_loop import run_lockstep_benchmark
+def _sim(args):
+    return bench_sim(_duration(args, 10.0))
 
-        if args.cpu_latency_us < -1:
-            raise CliError("--cpu-latency-us must be >= -1")
-        res = run_lockstep_benchmark(sim_seconds=args.duration or 8.0, cpu_latency_us=args.cpu_latency_us)
-    elif args.what == "daq-auth":
-        from ..drivers.auth import measure_cost
 
-        res = measure_cost()
-    elif args.what == "false-alarms":
-        from .bench_diagnose import run_false_alarm_study
+def _loop(args):
+    from .bench_loop import run_loop_benchmark
 
-        count = 40 if args.count is None else args.count
-        if not 1 <= count <= 1000:
-            raise CliError(f"--count must be 1..1000 recordings, got {count}")
-        res = run_false_alarm_study(count=count, duration=args.duration or 20.0, sensors=args.sensors or "white")
-    elif args.what == "sweep":
-        from .bench_diagnose import run_sweep
+    if args.cpu_latency_us < -1 or (args.rt_priority is not None and not 0 <= args.rt_priority <= 99):
+        raise CliError("--cpu-latency-us must be >= -1 and --rt-priority 0..99")
+    return run_loop_benchmark(duration_s=_duration(args, 20.0), cpu_latency_us=args.cpu_latency_us,
+                              rt_priority=args.rt_priority, load=args.load)
 
-        if not 1 <= args.seeds <= 100:
-            raise CliError(f"--seeds must be 1..100, got {args.seeds}")
-        res = run_sweep(args.set, seeds=args.seeds, duration=args.duration or 20.0, sensors=args.sensors or "white")
-    elif args.what == "shared":
-        from .bench_diagnose import run_shared_study
 
-        try:
-            res = run_shared_study()
-        except FileNotFoundError as exc:
-            raise CliError(str(exc)) from None
-    elif args.what == "pairs":
-        from .bench_diagnose import PAIRS, run_pair_study
+def _rig_step(args):
+    from .bench_loop import run_rig_step
 
-        if args.count is not None and not 1 <= args.count <= len(PAIRS):
-            raise CliError(f"--count must be 1..{len(PAIRS)} pairs, got {args.count}")
-        res = run_pair_study(count=args.count, duration=args.duration or 20.0, sensors=args.sensors or "rig")
-    else:
-        from .bench_diagnose import run_diagnose_benchmark
+    return run_rig_step(load=args.load, duration_s=_duration(args, 8.0), rt_priority=args.rt_priority or 0)
 
-        res = run_diagnose_benchmark()
+
+def _lockstep(args):
+    from .bench_loop import run_lockstep_benchmark
+
+    if args.cpu_latency_us < -1:
+        raise CliError("--cpu-latency-us must be >= -1")
+    return run_lockstep_benchmark(sim_seconds=_duration(args, 8.0), cpu_latency_us=args.cpu_latency_us)
+
+
+def _daq_auth(args):
+    from ..drivers.auth import measure_cost
+
+    return measure_cost()
+
+
+def _diagnose(args):
+    from .bench_diagnose import run_diagnose_benchmark
+
+    return run_diagnose_benchmark()
+
+
+def _shared(args):
+    from .bench_diagnose import run_shared_study
+
+    try:
+        return run_shared_study(args.recordings)
+    except FileNotFoundError as exc:
+        raise CliError(str(exc)) from None
+
+
+def _sweep(args):
+    from .bench_diagnose import run_sweep
+
+    if not 1 <= args.seeds <= 100:
+        raise CliError(f"--seeds must be 1..100, got {args.seeds}")
+    return run_sweep(args.set, seeds=args.seeds, duration=_duration(args, 20.0), sensors=args.sensors)
+
+
+def _false_alarms(args):
+    from .bench_diagnose import run_false_alarm_study
+
+    if not 1 <= args.count <= 1000:
+        raise CliError(f"--count must be 1..1000 recordings, got {args.count}")
+    return run_false_alarm_study(count=args.count, duration=_duration(args, 20.0), sensors=args.sensors)
+
+
+def _pairs(args):
+    from .bench_diagnose import PAIRS, run_pair_study
+
+    if args.count is not None and not 1 <= args.count <= len(PAIRS):
+        raise CliError(f"--count must be 1..{len(PAIRS)} pairs, got {args.count}")
+    return run_pair_study(count=args.count, duration=_duration(args, 20.0), sensors=args.sensors)
+
+
+def _accuracy(name):
+    return lambda args: bench_accuracy.run(name, args)
+
+
+def _parser() -> OneLineParser:
+    ap = OneLineParser(prog="hydraulic-bench", description="the commands behind the project's figures")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
+
+    def command(name, func, help_text, duration_help=None):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("--json", action="store_true", help="print the whole result as JSON")
+        if duration_help:
+            p.add_argument("--duration", type=float, default=None, help=duration_help)
+        p.set_defaults(func=func)
+        return p
+
+    command("sim", _sim, "simulator speed and accuracy against solve_ivp Radau", "simulated seconds (default 10)")
+    for name, func, what, default in (("loop", _loop, "node graph at 1 kHz over DDS: rate, latency, overruns", 20),
+                                      ("rig-step", _rig_step, "emulator + bridge + controller: a 20 mm step under load", 8),
+                                      ("lockstep", _lockstep, "lockstep graph: simulated seconds per wall second", 8)):
+        p = command(name, func, what, f"seconds (default {default})")
+        p.add_argument("--cpu-latency-us", type=int, default=0,
+                       help="hold this PM QoS CPU wake-up latency during the run (/dev/cpu_dma_latency, as cyclictest "
+                            "does; 0 = polling idle, the default); -1: no request")
+        p.add_argument("--rt-priority", type=int, default=None,
+                       help="SCHED_FIFO priority of the plant and controller (default $HYDRAULIC_ROS_RT_PRIORITY or 50; "
+                            "0 = normal scheduling); the estimator runs 10 below")
+        p.add_argument("--load", type=_load, default=0 if name == "loop" else 2,
+                       help=f"busy processes beside the graph (0..16, default {0 if name == 'loop' else 2})")
+    command("daq-auth", _daq_auth, "cost per datagram of the DAQ link's MAC and replay window")
+    command("diagnose", _diagnose, "full diagnosis of a 30 s recording: wall time over recording time")
+    p = command("shared", _shared, "the diagnosis on every shared recording against its truth")
+    p.add_argument("--recordings", metavar="DIR", default=None,
+                   help="folder holding independent/ and structural/ (default $HYDRAULIC_ROS_SHARED_RECORDINGS or "
+                        "../shared/recordings)")
+    p = command("sweep", _sweep, "the generator's proof cases over seeds", "seconds per recording (default 20)")
+    p.add_argument("--set", choices=("catalogue", "extreme", "small"), default="catalogue",
+                   help="the proof set (hydraulic_ros/diagnose/proofs.py)")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per case (default 5)")
+    p.add_argument("--sensors", choices=("white", "rig"), default="white", help="the generator's sensor chain")
+    p = command("false-alarms", _false_alarms, "clean generator recordings: verdicts other than none",
+                "seconds per recording (default 20)")
+    p.add_argument("--count", type=int, default=40, help="recordings (default 40)")
+    p.add_argument("--sensors", choices=("white", "rig"), default="white",
+                   help="white sensor noise, or a rig's (AR(1) pressure noise with pole 0.95, spikes)")
+    p = command("pairs", _pairs, "two-effect generator recordings: right, partly right, wrong, missed",
+                "seconds per recording (default 20)")
+    p.add_argument("--count", type=int, default=None, help="pairs (default all)")
+    p.add_argument("--sensors", choices=("white", "rig"), default="rig", help="the generator's sensor chain (default rig)")
+    for name in bench_accuracy.COMMANDS:
+        p = command(name, _accuracy(name), f"accuracy figures over noise seeds: {name} (bench_accuracy.py)")
+        bench_accuracy.add_options(p)
+    return ap
+
+
+def _load(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise CliError(f"--load must be a whole number of busy processes, got {text!r}") from None
+    if not 0 <= v <= 16:
+        raise CliError(f"--load must be 0..16 busy processes, got {v}")
+    return v
+
+
+def main_impl(argv=None) -> int:
+    """The command: parse, run the sub-command, print its result."""
+    args = _parser().parse_args(argv)
+    res = args.func(args)
     if args.json:
         print_json(res)
     else:
@@ -170,6 +251,7 @@ def main_impl(argv=None) -> int:
 
 
 def main(argv=None) -> int:
+    """Entry point; returns the exit code."""
     return run_cli(main_impl, argv, prog="hydraulic-bench")
 
 
