@@ -53,22 +53,41 @@ def show_warnings(prog: str) -> None:
 
 
 def run_cli(func, argv=None, prog: str | None = None) -> int:
-    """Run ``func(argv)``: bad input (CliError, ParameterError, GainError, RecordingError) -> one line, exit 2;
-    a simulation that cannot meet its tolerance (IntegrationError) or a node graph that failed
-    (GraphError) -> one line, exit 1. ``prog``: the
-    command's name in those lines (default: the program's file name)."""
-    from ..exceptions import GainError, GraphError, IntegrationError, ParameterError, RecordingError
+    """Run ``func(argv)`` as every command of the package does (the one error style):
+
+    - a run that could not be computed or a node graph that failed (:class:`IntegrationError`,
+      :class:`GraphError`): ``PROG: error: MESSAGE``, exit 1;
+    - any other of the package's errors (bad input: :class:`CliError`, :class:`ParameterError`,
+      :class:`RecordingError`, :class:`IdentificationError`, ...): ``PROG: error: MESSAGE``, exit 2;
+    - a file that cannot be read or written (:class:`OSError`): one line naming it, exit 1;
+    - Ctrl-C: ``PROG: interrupted``, exit 130.
+
+    The message is always one line. ``prog``: the command's name in those lines (default: the
+    program's file name). Usage errors of the argument parser (:class:`OneLineParser`) are one line,
+    exit 2, too.
+    """
+    from ..exceptions import GraphError, HydraulicRosError, IntegrationError
 
     prog = prog or (sys.argv[0].rsplit("/", 1)[-1] if sys.argv and sys.argv[0] else "hydraulic")
     show_warnings(prog)
     try:
         return int(func(argv) or 0)
-    except (CliError, ParameterError, GainError, RecordingError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+    except SystemExit as exc:  # the parser's usage error (one line printed) or --help
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     except (IntegrationError, GraphError) as exc:  # the run could not be computed / the graph failed: no result
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except HydraulicRosError as exc:
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"{prog}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split())

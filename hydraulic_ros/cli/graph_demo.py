@@ -35,6 +35,7 @@ Processes are started and stopped through :mod:`.processes` (shared with
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import random
@@ -44,7 +45,9 @@ import time
 
 import numpy as np
 
+from ..control.references import THESIS_SINE, THESIS_STEP_SIZE
 from ..exceptions import GraphError
+from ..sim import metrics
 from ..nodes.cdr import parse_float64_multiarray_raw, parse_joint_state_raw, parse_pressure_raw
 from ..topics import DIAG, label_stamp
 from .common import OneLineParser
@@ -52,43 +55,28 @@ from .processes import start_module, stop_all
 
 START_TIMEOUT = 120.0  # s for a process to complete its start handshake before the run fails (one line; never retried)
 
-STEP = 0.02
-SINE = dict(amplitude=0.02, omega=0.5, phase=math.pi / 4)
+STEP = THESIS_STEP_SIZE
+SINE = {"amplitude": THESIS_SINE.amplitude, "omega": THESIS_SINE.omega, "phase": THESIS_SINE.phase}
 
 
-# --- metrics ----------------------------------------------------------------------------------
 def step_metrics(t, x, start: float, target: float, t_step: float = 0.0) -> dict:
-    t, x = np.asarray(t, float), np.asarray(x, float)
-    size = target - start
-    e = target - x
-    band = 0.02 * abs(size)
-    outside = np.nonzero(np.abs(e) > band)[0]
-    settling = float(t[outside[-1]] - t_step + (t[1] - t[0])) if outside.size else 0.0
-    if outside.size and outside[-1] == len(t) - 1:
-        settling = math.inf
-    over = float(max(0.0, np.max((x - target) * np.sign(size))) / abs(size) * 100.0)
-    last = t >= t[-1] - 1.0
-    return {"settling_time_s": settling, "overshoot_pct": over, "steady_state_error_m": float(np.mean(np.abs(e[last]))),
-            "rms_error_m": float(np.sqrt(np.mean(e ** 2)))}
+    """:func:`hydraulic_ros.sim.metrics.step_metrics` of a step from ``start`` to ``target`` [m]."""
+    return metrics.step_metrics(t, x, target, target - start, t_step=t_step)
 
 
 def sine_metrics(t, x, ref) -> dict:
-    t, x, ref = np.asarray(t, float), np.asarray(x, float), np.asarray(ref, float)
-    m = t >= t[0] + 1.0
-    e = ref[m] - x[m]
-    return {"rms_error_m": float(np.sqrt(np.mean(e ** 2))), "max_error_m": float(np.max(np.abs(e)))}
+    """:func:`hydraulic_ros.sim.metrics.tracking_metrics` after the sine's first second."""
+    return metrics.tracking_metrics(t, x, ref, skip_s=1.0)
 
 
 def sine_reference(t, t0: float, offset: float):
-    return offset + SINE["amplitude"] * np.sin(SINE["omega"] * (np.asarray(t) - t0) + SINE["phase"])
+    """The thesis sine (:data:`~hydraulic_ros.control.references.THESIS_SINE`) with ``offset`` [m] from ``t0`` [s]."""
+    return dataclasses.replace(THESIS_SINE, offset=offset, t0=t0).value(t)
 
 
 def sine_derivatives(t, t0: float, offset: float):
     """(n, 4): the thesis sine and its first three derivatives at t (started at t0)."""
-    a, w = SINE["amplitude"], SINE["omega"]
-    ph = w * (np.asarray(t, float) - t0) + SINE["phase"]
-    s, c = np.sin(ph), np.cos(ph)
-    return np.column_stack([offset + a * s, a * w * c, -a * w * w * s, -a * w * w * w * c])
+    return dataclasses.replace(THESIS_SINE, offset=offset, t0=t0).derivatives(t)
 
 
 def in_process_metrics(params=None, gains=None, step_duration: float = 4.0, sine_duration: float = 12.0,

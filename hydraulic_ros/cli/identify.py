@@ -16,7 +16,8 @@ import os
 import sys
 import tempfile
 
-from .common import OneLineParser, show_warnings, to_jsonable
+from ..exceptions import HydraulicRosError
+from .common import CliError, OneLineParser, run_cli, to_jsonable
 
 PROG = "hydraulic-identify"
 
@@ -40,10 +41,6 @@ EXPERIMENTS = {
 }
 MIN_DURATION = {"piston-gain": 0.5, "bulk-modulus": 1.0, "stiction": 1.0, "friction-map": 0.6,
                 "friction-dynamic": 1.0}
-
-
-class _Fail(Exception):
-    pass
 
 
 def _parser() -> OneLineParser:
@@ -85,7 +82,7 @@ def _expand_folders(experiment: str, paths):
         if os.path.isdir(path) and not os.path.isfile(os.path.join(path, "metadata.yaml")):
             files = sorted(f for f in os.listdir(path) if f.endswith((".csv", ".csv.gz")))
             if not files:
-                raise _Fail(f"{path}: folder holds no recording (.csv, .csv.gz) and is not a rosbag2 folder")
+                raise CliError(f"{path}: folder holds no recording (.csv, .csv.gz) and is not a rosbag2 folder")
             out += [os.path.join(path, f) for f in files]
         else:
             out.append(path)
@@ -100,18 +97,18 @@ def _load_inputs(experiment: str, paths):
     for path in paths:
         if _is_bode(path):
             if experiment not in ("valve-frf", "piston-gain"):
-                raise _Fail(f"{path} is Bode data; {experiment} needs time-domain recordings")
+                raise CliError(f"{path} is Bode data; {experiment} needs time-domain recordings")
             if path.lower().startswith("thesis:"):
                 try:
                     path = thesis_table_path(path.split(":", 1)[1])
                 except ValueError as exc:
-                    raise _Fail(str(exc)) from None
+                    raise CliError(str(exc)) from None
             bodes.append(read_bode(path))
         else:
             if experiment == "valve-frf":
                 if os.path.isfile(path) or os.path.isdir(path):
-                    raise _Fail(f"valve-frf needs Bode data (f_hz, amplitude_ratio, phase_deg), {path} is not")
-                raise _Fail(f"recording file not found: {path}")
+                    raise CliError(f"valve-frf needs Bode data (f_hz, amplitude_ratio, phase_deg), {path} is not")
+                raise CliError(f"recording file not found: {path}")
             recs.append(read_recording(path, min_duration_s=MIN_DURATION.get(experiment, 0.0)))
     return bodes, recs
 
@@ -122,7 +119,7 @@ def _run(experiment, bodes, recs, params):
 
     if experiment == "valve-frf":
         if len(bodes) != 1:
-            raise _Fail("valve-frf takes exactly one Bode data set")
+            raise CliError("valve-frf takes exactly one Bode data set")
         return identify_valve_frf(bodes[0])
     if experiment == "piston-gain":
         return identify_piston_gain(bodes, recs)
@@ -174,15 +171,10 @@ def _write_outputs(result, params, base_path, out_dir, experiment, sources):
         os.rmdir(tmp)
 
 
-def main(argv=None) -> int:
-    show_warnings(PROG)
-    try:
-        args = _parser().parse_args(argv)
-    except SystemExit as exc:  # --help (0) or a usage error (2, one line already printed)
-        return int(exc.code or 0)
-    from ..identify.common import IdentificationError
-    from ..model.parameters import ParameterError, load_parameters
-    from ..recording import RecordingError
+def main_impl(argv=None) -> int:
+    """The command (bad input raises one of the package's errors: one line, exit 2, nothing written)."""
+    args = _parser().parse_args(argv)
+    from ..model.parameters import load_parameters
 
     out_existed = os.path.isdir(args.out)
     try:
@@ -191,21 +183,23 @@ def main(argv=None) -> int:
         result = _run(args.experiment, bodes, recs, params)
         written = _write_outputs(result, params, args.params or "package default", args.out, args.experiment,
                                  args.recordings)
-    except (_Fail, IdentificationError, RecordingError, ParameterError) as exc:
-        msg = " ".join(str(exc).split())
-        print(f"{PROG}: error: {msg}", file=sys.stderr)
+    except OSError as exc:
+        raise CliError(f"cannot write outputs into {args.out}: {exc.strerror or exc}") from None
+    except HydraulicRosError:
         if not out_existed and os.path.isdir(args.out) and not os.listdir(args.out):
             os.rmdir(args.out)
-        return 2
-    except OSError as exc:
-        print(f"{PROG}: error: cannot write outputs into {args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        raise
     if args.json:
         print(json.dumps(to_jsonable(result.to_json()), indent=2))
     else:
         print(result.summary())
         print("wrote " + ", ".join(written))
     return 0
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit code (0 ok, 2 bad input)."""
+    return run_cli(main_impl, argv, prog=PROG)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,7 +17,7 @@ import sys
 import time
 
 from .common import CliError, OneLineParser
-from .param import _call, resolve_node_name, with_client_node
+from .param import call_service, resolve_node_name, with_client_node
 
 ERR = 2
 
@@ -26,7 +26,7 @@ def get_state(node, target: str, timeout: float = 5.0, executor=None) -> tuple[s
     """(label, id) of ``target``'s current lifecycle state."""
     from lifecycle_msgs.srv import GetState
 
-    res = _call(node, target, GetState, "get_state", GetState.Request(), timeout, executor)
+    res = call_service(node, target, GetState, "get_state", GetState.Request(), timeout, executor)
     return res.current_state.label, res.current_state.id
 
 
@@ -34,7 +34,7 @@ def available_transitions(node, target: str, timeout: float = 5.0, executor=None
     """[(transition label, goal state label)] available from the current state."""
     from lifecycle_msgs.srv import GetAvailableTransitions
 
-    res = _call(node, target, GetAvailableTransitions, "get_available_transitions", GetAvailableTransitions.Request(),
+    res = call_service(node, target, GetAvailableTransitions, "get_available_transitions", GetAvailableTransitions.Request(),
                 timeout, executor)
     return [(t.transition.label, t.goal_state.label) for t in res.available_transitions]
 
@@ -51,7 +51,7 @@ def change_state(node, target: str, transition: str, timeout: float = 5.0, execu
         raise CliError(f"transition '{transition}' not available in state {state} of {target}; available: "
                        f"{', '.join(labels) or 'none'}")
     req = ChangeState.Request(transition=Transition(label=transition))
-    return bool(_call(node, target, ChangeState, "change_state", req, timeout, executor).success)
+    return bool(call_service(node, target, ChangeState, "change_state", req, timeout, executor).success)
 
 
 def lifecycle_nodes(node, wait: float = 1.0) -> list[str]:

@@ -101,7 +101,7 @@ def from_parameter_value(v):
                                                    or list(v.string_array_value) or list(v.bool_array_value))()
 
 
-def _call(node, target, srv_type, srv_name, request, timeout, executor):
+def call_service(node, target, srv_type, srv_name, request, timeout, executor):
     cli = _client(node, target, srv_type, srv_name, timeout, executor)
     try:
         return _wait(node, cli.call_async(request), timeout, executor)
@@ -112,14 +112,14 @@ def _call(node, target, srv_type, srv_name, request, timeout, executor):
 def get_parameters(node, target: str, names, timeout: float = 5.0, executor=None) -> dict:
     from rcl_interfaces.srv import GetParameters
 
-    res = _call(node, target, GetParameters, "get_parameters", GetParameters.Request(names=list(names)), timeout, executor)
+    res = call_service(node, target, GetParameters, "get_parameters", GetParameters.Request(names=list(names)), timeout, executor)
     return {n: from_parameter_value(v) for n, v in zip(names, res.values)}
 
 
 def list_parameters(node, target: str, timeout: float = 5.0, executor=None) -> list[str]:
     from rcl_interfaces.srv import ListParameters
 
-    res = _call(node, target, ListParameters, "list_parameters", ListParameters.Request(), timeout, executor)
+    res = call_service(node, target, ListParameters, "list_parameters", ListParameters.Request(), timeout, executor)
     return sorted(res.result.names)
 
 
@@ -132,10 +132,10 @@ def set_parameters(node, target: str, values: dict, timeout: float = 5.0, execut
 
     msgs = [Parameter(name=k, value=v if isinstance(v, ParameterValue) else to_parameter_value(v)) for k, v in values.items()]
     if atomic:
-        res = _call(node, target, SetParametersAtomically, "set_parameters_atomically",
+        res = call_service(node, target, SetParametersAtomically, "set_parameters_atomically",
                     SetParametersAtomically.Request(parameters=msgs), timeout, executor)
         return [(res.result.successful, res.result.reason)] * len(msgs)
-    res = _call(node, target, SetParameters, "set_parameters", SetParameters.Request(parameters=msgs), timeout, executor)
+    res = call_service(node, target, SetParameters, "set_parameters", SetParameters.Request(parameters=msgs), timeout, executor)
     return [(r.successful, r.reason) for r in res.results]
 
 

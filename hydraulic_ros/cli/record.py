@@ -25,15 +25,9 @@ import time
 
 from ..recording import RecordingError, read_recording, validate_recording, write_recording_csv
 
-from .common import OneLineParser, show_warnings
+from .common import CliError, OneLineParser, run_cli
 
 PROG = "hydraulic-record"
-
-
-class _Fail(Exception):
-    def __init__(self, message: str, code: int = 2):
-        super().__init__(message)
-        self.code = code
 
 
 def _parser() -> OneLineParser:
@@ -70,18 +64,18 @@ def _check_output(path: str, force: bool, is_bag: bool) -> None:
     if not os.path.lexists(path):
         parent = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(parent):
-            raise _Fail(f"output folder {parent} does not exist")
+            raise CliError(f"output folder {parent} does not exist")
         return
     if not force:
-        raise _Fail(f"{path} exists already (use --force to replace it)")
+        raise CliError(f"{path} exists already (use --force to replace it)")
     if is_bag:
         if os.path.isdir(path) and not os.path.islink(path):
             if os.listdir(path) and not os.path.isfile(os.path.join(path, "metadata.yaml")):
-                raise _Fail(f"{path} is a non-empty folder that is not a rosbag2 folder; not replacing it")
+                raise CliError(f"{path} is a non-empty folder that is not a rosbag2 folder; not replacing it")
         elif os.path.isfile(path) or os.path.islink(path):
-            raise _Fail(f"{path} is a file, not a rosbag2 folder; not replacing it")
+            raise CliError(f"{path} is a file, not a rosbag2 folder; not replacing it")
     elif os.path.isdir(path):
-        raise _Fail(f"{path} is a folder, expected a CSV file path")
+        raise CliError(f"{path} is a folder, expected a CSV file path")
 
 
 def _replace_bag(path: str, write) -> None:
@@ -111,7 +105,7 @@ def _to_bag(args) -> int:
     from ..recording.rosbag_io import write_rosbag
 
     if os.path.isdir(args.in_csv):
-        raise _Fail(f"{args.in_csv} is a folder; to-bag takes a recording CSV")
+        raise CliError(f"{args.in_csv} is a folder; to-bag takes a recording CSV")
     _check_output(args.out_bag_dir, args.force, is_bag=True)
     rec = read_recording(args.in_csv, min_duration_s=args.min_duration)
     _replace_bag(args.out_bag_dir, lambda p: write_rosbag(rec, p, storage=args.storage))
@@ -127,7 +121,7 @@ def _live(args) -> int:
 
     fmt = args.format or ("csv" if args.out.lower().endswith(".csv") else "bag")
     if args.duration is not None and not args.duration > 0:
-        raise _Fail(f"--duration must be > 0, got {args.duration:g}")
+        raise CliError(f"--duration must be > 0, got {args.duration:g}")
     _check_output(args.out, args.force, is_bag=(fmt == "bag"))
 
     import rclpy
@@ -244,30 +238,21 @@ def _write_live(args, fmt: str, received, names: dict) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    """Entry point; returns the exit code (0 ok, 1 failed at run time, 2 bad input)."""
-    show_warnings(PROG)
+def main_impl(argv=None) -> int:
+    """The command: one of to-csv, to-bag, live."""
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_argv = []
     if "--ros-args" in argv:  # rcl's own arguments (remaps such as __ns), after ours
         i = argv.index("--ros-args")
         argv, ros_argv = argv[:i], argv[i:]
-    try:
-        args = _parser().parse_args(argv)
-    except SystemExit as exc:  # bad options (one line printed) or --help
-        return int(exc.code or 0)
+    args = _parser().parse_args(argv)
     args.ros_argv = ["hydraulic-record", *ros_argv]
-    try:
-        return {"to-csv": _to_csv, "to-bag": _to_bag, "live": _live}[args.command](args)
-    except _Fail as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return exc.code
-    except RecordingError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"{PROG}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
-        return 1
+    return {"to-csv": _to_csv, "to-bag": _to_bag, "live": _live}[args.command](args)
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit code (0 ok, 1 failed at run time, 2 bad input)."""
+    return run_cli(main_impl, argv, prog=PROG)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@ nodes evaluate it with the same :func:`reference_eval`.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -76,13 +78,30 @@ class Step:
 
 @dataclass(frozen=True)
 class Sine:
-    """``offset + amplitude sin(omega (t - t0) + phase)`` [m], omega in rad/s."""
+    """``offset + amplitude sin(omega (t - t0) + phase)`` [m], omega in rad/s; before ``t0`` it holds its
+    start value (derivatives 0)."""
 
     amplitude: float
     omega: float
     phase: float = 0.0
     offset: float = 0.0
     t0: float = 0.0
+
+    def starting_at(self, x0: float, t0: float = 0.0) -> "Sine":
+        """This sine moved so that it starts at ``x0`` [m] at time ``t0`` [s] (the offset that puts
+        ``offset + amplitude sin(phase)`` at ``x0``)."""
+        return dataclasses.replace(self, offset=x0 - self.amplitude * math.sin(self.phase), t0=t0)
+
+    def derivatives(self, t) -> np.ndarray:
+        """(n, 4): ``x_d`` [m] and its first three time derivatives at ``t`` [s] (from ``t0`` on)."""
+        ph = self.omega * (np.asarray(t, float) - self.t0) + self.phase
+        a, w = self.amplitude, self.omega
+        s, c = np.sin(ph), np.cos(ph)
+        return np.column_stack([self.offset + a * s, a * w * c, -a * w * w * s, -a * w * w * w * c])
+
+    def value(self, t) -> np.ndarray:
+        """``x_d`` [m] at ``t`` [s] (from ``t0`` on)."""
+        return self.derivatives(t)[:, 0]
 
     def to_array(self) -> np.ndarray:
         r = np.zeros(N_REF)
@@ -115,3 +134,8 @@ def evaluate(reference, t) -> np.ndarray:
     for i, ti in enumerate(t):
         out[i] = reference_eval(ref, ti)
     return out
+
+
+THESIS_STEP_SIZE = 0.02  # m: the thesis' step (7.3.1)
+THESIS_SINE = Sine(amplitude=0.02, omega=0.5, phase=math.pi / 4.0)
+"""The thesis' sine (7.3.2): 20 mm, 0.5 rad/s, pi/4 phase; place it with :meth:`Sine.starting_at`."""

@@ -28,7 +28,8 @@ from .channels import CHANNELS, SUBSYSTEMS, channels_of
 from .fitting import (LOSS_SCALE, CalibrationProjection, Param, apply_values, current_value, fit, fit_profiled,
                       residual_vector)
 from .model import BalanceModel
-from .noise import despike_recording, estimate_noise
+from .noise import estimate_noise
+from .spikes import despike_recording
 from .sensors import SensorArtefacts
 from .statistics import BLOCK, block_means, channel_statistics
 

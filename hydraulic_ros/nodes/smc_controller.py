@@ -109,9 +109,9 @@ _GAIN_ENTRIES = {
     "uncertainty_bound": Param("uncertainty_bound", float, None, "bound F on |f_hat - f| (eq. 6.31)", "m/s^3", low=0.0,
                                high=1e9, rebuild="gains"),
 }
-GAIN_DEFAULTS = {"lambda1": 8.0, "lambda2": 32.0, "eta": 1.0e4, "eps": 1.0, "switching_law": "sat",
-                 "uncertainty_bound": 0.0}
-"""The 1 kHz defaults (thesis lambda1 8, lambda2 32, eta 1e4; eps 1.0 instead of the thesis' 0.1, README)."""
+GAIN_DEFAULTS = dataclasses.asdict(SlidingModeGains())
+"""The 1 kHz defaults, from their one home :class:`~hydraulic_ros.control.sliding_mode.SlidingModeGains`
+(thesis lambda1 8, lambda2 32, eta 1e4; eps 1.0 instead of the thesis' 0.1)."""
 
 
 def gain_params() -> tuple[Param, ...]:
@@ -170,10 +170,16 @@ PARAMS = ParamTable(
     sensor_params(("pressure_sensor_offset_p1", "pressure_sensor_offset_p2", "pressure_sensor_gain_p1",
                    "pressure_sensor_gain_p2")),
 )
-UNCOMPENSATED = {"valve_delay": "a transport delay is not compensated (no predictor; README, Closing the loop)",
-                 "air_fraction": "entrained air is not compensated", "supply_droop": "supply droop is not compensated",
-                 "supply_ripple_amplitude": "supply ripple is not compensated",
-                 "friction_drift_rate": "friction drift over run time is not compensated"}
+def _uncompensated() -> dict:
+    """The model's plant parameters of the effects the law cannot compensate (each effect module says
+    why, :func:`hydraulic_ros.diagnose.effects.uncompensated_parameters`)."""
+    from ..diagnose.effects import uncompensated_parameters
+    from ..model.parameters import PARAMETER_NAMES
+
+    return {k: why for k, why in uncompensated_parameters().items() if k in PARAMETER_NAMES}
+
+
+UNCOMPENSATED = _uncompensated()
 """Model parameters the law does not use: a non-neutral value is accepted (it is the plant model,
 shared with the other nodes) and logged once as not compensated."""
 

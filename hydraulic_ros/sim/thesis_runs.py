@@ -25,13 +25,14 @@ state error up to 0.9 mm at sigma1 1e4) and an adaptive switching gain
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..control.proportional import ProportionalGains
-from ..control.references import Sine, Step
+from ..control.references import THESIS_SINE, Step
 from ..control.sliding_mode import SlidingModeGains
 from ..model.passivity import passivity
 from .closed_loop import simulate_closed_loop, simulate_open_loop
@@ -44,7 +45,7 @@ SINE_GAINS_1KHZ = SlidingModeGains(lambda1=8.0, lambda2=32.0, eta=5.0e4, eps=5.0
 
 STEP_START = 0.05  # m, mid-lower stroke
 STEP_SIZE = 0.02  # m, thesis figure 7.5
-SINE = Sine(amplitude=0.02, omega=0.5, phase=math.pi / 4.0, offset=0.05)  # thesis 7.3.2
+SINE = dataclasses.replace(THESIS_SINE, offset=0.05)  # thesis 7.3.2
 ROBUSTNESS_SIGMA1 = (100.0, 300.0, 1.64e3, 1.0e4, 1.0e5, 8.0e5)  # 100, 300: inside the passivity bound
 ROBUSTNESS_STICTION_SCALE = (0.75, 1.25)
 

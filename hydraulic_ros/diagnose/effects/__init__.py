@@ -66,12 +66,13 @@ def render_config(effect) -> str:
 
 
 def uncompensated_parameters() -> dict:
-    """Plant parameters of effects the controller cannot compensate -> why (smc_controller logs it
-    when its model carries a non-neutral value)."""
+    """The main parameter of every form of the effects the controller cannot compensate -> why
+    (smc_controller logs it when its model carries a non-neutral value)."""
+    from .base import parameter_name
+
     out = {}
     for e in load(REGISTERED):
         if e.not_compensated:
-            for n in e.parameters:
-                if n != "mass":
-                    out.setdefault(n, e.not_compensated)
+            for v in e.variants:
+                out.setdefault(parameter_name(v.params[0].target), e.not_compensated)
     return out
