@@ -178,12 +178,12 @@ def window_residuals(meas, out, sens, gain, offset, noise, prior, res):
     equations are formed, as the chi-square statistics whiten them (with ordinary least squares
     under correlated noise the start correction would leave structure that a candidate could take
     up). ``noise[c] = (rho, theta, marginal, innovation)``: the channel's ARMA(1,1) innovations
-    filter (:meth:`.noise.ChannelNoise.arma`; rho 0: white, innovation = marginal); ``prior``: weight of
-    the start estimate relative to one sample. ``res`` (nw, L, 2) is written."""
+    filter (:meth:`.noise.ChannelNoise.arma`; rho 0: white, innovation = marginal); ``prior[c]``: the
+    inverse variance [1/Pa^2] of the start estimate of channel c. ``res`` (nw, L, 2) is written."""
     nw, L = out.shape[0], out.shape[1]
     for w in prange(nw):
-        a11 = prior / (noise[0, 2] * noise[0, 2])
-        a22 = prior / (noise[1, 2] * noise[1, 2])
+        a11 = prior[0]
+        a22 = prior[1]
         a12 = 0.0
         b1 = 0.0
         b2 = 0.0

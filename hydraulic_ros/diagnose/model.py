@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
+from scipy.signal import savgol_coeffs, savgol_filter
 
 from .balances import (Kinematics, burst_mask, force_kernel, hydraulic_kernel, segment_bounds, segments,
                        valve_prediction, window_residuals)
@@ -25,7 +25,7 @@ from .sensors import SensorArtefacts, find_mains_hum, position_from_lagged
 WINDOW = 500  # samples per hydraulic replay window
 N_SUB = 1  # substeps per sample of the hydraulic replay (2 changes it by < 0.5 Pa)
 Z_ITER = 3  # Gauss-Newton steps for each force segment's initial bristle state
-P0_PRIOR = 0.3  # prior std of a window's initial pressure, in units of the pressure noise
+START_SMOOTHER = (21, 2)  # Savitzky-Golay window and order of a hydraulic window's start-pressure estimate
 
 
 @dataclass
@@ -78,7 +78,7 @@ class BalanceModel:
         self.noise = {c: ChannelNoise.white(max(white_noise_std(x), 1e-12)) for c, x in
                       (("x_v", self.x_v), ("p1", self.p["p1"]), ("p2", self.p["p2"]))}
         self.noise["force"] = None
-        self.p_smooth = {c: savgol_filter(self.p[c], 21, 2) for c in ("p1", "p2")}
+        self.p_smooth = {c: savgol_filter(self.p[c], *START_SMOOTHER) for c in ("p1", "p2")}
 
     @property
     def sigma(self) -> dict:
@@ -227,8 +227,20 @@ class BalanceModel:
         sens = np.empty((nw, L, 2, 2))
         hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
         r = np.empty_like(out)
-        window_residuals(mw["meas"], out, sens, g, off, self._window_noise(), 1.0 / P0_PRIOR ** 2, r)
+        window_residuals(mw["meas"], out, sens, g, off, self._window_noise(), self._start_prior(), r)
         return {"p1": r[:, :, 0], "p2": r[:, :, 1]}
+
+    def _start_prior(self) -> np.ndarray:
+        """Inverse variance [1/Pa^2] of each pressure channel's window-start estimate (the smoothed
+        measurement, :data:`START_SMOOTHER`) under the channel's noise model: about (0.4 sigma)^-2 for white
+        noise, (sigma)^-2 for strongly correlated noise, whose samples the smoother cannot average out."""
+        c = savgol_coeffs(*START_SMOOTHER)
+        k = np.arange(c.size)
+        out = []
+        for ch in ("p1", "p2"):
+            gamma = self.noise[ch].autocovariance(k[:, None] - k[None, :])
+            out.append(1.0 / max(float(c @ gamma @ c), 1e-300))
+        return np.array(out)
 
     def _window_noise(self) -> np.ndarray:
         """The pressure channels' ARMA(1,1) innovations filters (2 x 4), as :func:`.balances.window_residuals` takes them."""
@@ -280,7 +292,8 @@ class BalanceModel:
                 b[:, i] += np.sum(ws[i] * wr, axis=1)
                 for j in range(2):
                     A[:, i, j] += np.sum(ws[i] * ws[j], axis=1)
-            A[:, c, c] += 1.0 / (P0_PRIOR ** 2 * nz.level ** 2)
+        A[:, 0, 0] += self._start_prior()[0]
+        A[:, 1, 1] += self._start_prior()[1]
         d = np.linalg.solve(A, b[..., None])[..., 0]
         dr = dr - np.einsum("wkci,wi->wkc", gs, d)
         return {"p1": dr[:, :, 0], "p2": dr[:, :, 1]}

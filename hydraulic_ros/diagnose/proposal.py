@@ -201,9 +201,18 @@ def signals(ev, params, art) -> dict:
             "a_fast": savgol_filter(m.x_p, 7, 2, deriv=2, delta=m.dt)}
 
 
-def _columns(ev, params, art, term: Term, sig: dict, span: str) -> list:
+def _columns(ev, params, art, term: Term, sig: dict, span: str, left_out: dict) -> list:
     """The residual change (per balance channel) of one unit of ``term`` on ``span``, each column a dict
-    channel -> residual-shaped array; two columns for a paired term."""
+    channel -> residual-shaped array (NaN where the residual itself leaves a sample out: ``left_out``,
+    channel -> mask of the span's residual: a spike, a burst); two columns for a paired term."""
+    cols = _raw_columns(ev, params, art, term, sig, span)
+    for col in cols:
+        for c, v in col.items():
+            v[left_out[c]] = np.nan
+    return cols
+
+
+def _raw_columns(ev, params, art, term: Term, sig: dict, span: str) -> list:
     m = ev.model
     sp = m.spans[span]
     sl = slice(sp.start, sp.stop)
@@ -260,6 +269,8 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
     sig = signals(ev, params, art)
     fit_res = m.residuals(params, art, "fit")
     val_res = base_eval["res"]
+    left_out = {"fit": {c: ~np.isfinite(np.asarray(r)) for c, r in fit_res.items()},
+                "val": {c: ~np.isfinite(np.asarray(r)) for c, r in m.residuals(params, art, "val").items()}}
     found = []
     for balance in ("hydraulic", "force", "sensor", "valve"):
         subs = {"hydraulic": ("hydraulic",), "force": ("force",), "sensor": ("hydraulic", "force"),
@@ -270,7 +281,7 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
         y = proj.project(_vector(ev, params, art, {c: fit_res[c] for c in chans}))
         cols = {}
         for t in terms:
-            cs = _columns(ev, params, art, t, sig, "fit")
+            cs = _columns(ev, params, art, t, sig, "fit", left_out["fit"])
             cols[t.name] = np.stack([proj.project(_vector(ev, params, art, {c: col.get(c, np.zeros_like(fit_res[c]))
                                                                              for c in chans})) for col in cs], axis=1)
         chosen = []
@@ -293,7 +304,7 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
             chosen.append(best[0])
             X = np.concatenate([X, cols[best[0].name]], axis=1)
         for t in chosen:
-            p = _judge(ev, params, art, t, sig, y, cols[t.name], chans, val_res, base_eval)
+            p = _judge(ev, params, art, t, sig, y, cols[t.name], chans, val_res, base_eval, left_out["val"])
             if p is not None:
                 found.append(p)
                 say(f"diagnose: proposal: {t.balance} balance, {t.words}: coefficient {p.coefficient:.4g} {t.unit}, "
@@ -302,7 +313,7 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
     return [p for p in found if p.heldout_chi2_gain >= SIGNIFICANT_GAIN][:MAX_TERMS]
 
 
-def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval):
+def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out):
     """One term alone: its fit-span coefficient (with the 95 % interval of least squares on whitened
     residuals), then its held-out chi-square gain with that coefficient on the validation span."""
     coef, *_ = np.linalg.lstsq(X, y, rcond=None)
@@ -310,7 +321,7 @@ def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval):
     dof = max(y.size - X.shape[1], 1)
     s2 = max(float(r @ r) / dof, 1.0)
     cov = np.linalg.pinv(X.T @ X) * s2
-    val_cols = _columns(ev, params, art, term, sig, "val")
+    val_cols = _columns(ev, params, art, term, sig, "val", left_out)
     after = {}
     for c in chans:
         pred = sum(k * col.get(c, 0.0) for k, col in zip(coef, val_cols))
