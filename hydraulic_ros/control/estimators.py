@@ -30,9 +30,9 @@ from numba import njit
 
 from ..model.friction import lugre_force, lugre_z_step, stribeck_g
 from ..model.parameters import (
-    IDX_A0, IDX_A1F, IDX_AREA1, IDX_AREA2, IDX_BUMP_H, IDX_FDIR, IDX_FPOS, IDX_G, IDX_M, IDX_S0, IDX_S1, IDX_VS,
+    IDX_A1F, IDX_AREA1, IDX_AREA2, IDX_BUMP_H, IDX_FDIR, IDX_FPOS, IDX_G, IDX_M, IDX_S0, IDX_S1, IDX_VS,
 )
-from ..model.plant import friction_scale, viscous_coefficient
+from ..model.plant import coulomb_level, friction_scale, viscous_coefficient
 
 FE_X, FE_V, FE_Z, FE_F, FE_ZDOT, FE_XPREV, FE_INIT, FE_F_LUGRE, FE_A, FE_DRIVE = range(10)
 N_FE = 10
@@ -89,7 +89,8 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     Observer: predict (x, v, a) kinematically, correct with the LVDT
     innovation; friction from eq. 3.30 and the measured pressures. Then the LuGre bristle state z over dt
     (exact exponential update of eq. 5.5) and the LuGre force (eq. 5.7) on the
-    estimated velocity. ``est[FE_F]`` is the friction the controller uses."""
+    estimated velocity, its g with the model's friction forms and pressure-dependent Coulomb level
+    (alpha0 + c (p1 + p2) on the sample's pressures). ``est[FE_F]`` is the friction the controller uses."""
     drive = drive_force(p1, p2, P)
     if est[FE_INIT] == 0.0:
         est[FE_X] = x_meas
@@ -128,9 +129,10 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
         # the model's friction forms (position gradient, bump, direction; not the run-time drift: the
         # estimator has no run time), as the plant model has them
         sc, _ = friction_scale(est[FE_X], v, 0.0, P)
-    g = stribeck_g(v, P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
+    a0, _ = coulomb_level(p1, p2, P)  # pressure-dependent seal friction on the sample's pressures
+    g = stribeck_g(v, a0 * sc, P[IDX_A1F] * sc, P[IDX_VS])
     est[FE_Z] = lugre_z_step(est[FE_Z], v, dt, P[IDX_S0], g)
-    f, zd = lugre_force(est[FE_Z], v, P[IDX_S0], P[IDX_S1], viscous_coefficient(v, P), g)
+    f, zd = lugre_force(est[FE_Z], v, P[IDX_S0], P[IDX_S1], viscous_coefficient(v, P, 0.0), g)
     est[FE_F_LUGRE] = f
     est[FE_ZDOT] = zd
     if cfg[EC_METHOD] != 0.0:

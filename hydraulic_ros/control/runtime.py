@@ -15,6 +15,7 @@ from .estimators import (
     friction_estimator_step,
 )
 from .proportional import ProportionalGains
+from .sample_correction import correct_sample
 from .sliding_mode import (
     CO_B, CO_E, CO_F_HAT, CO_S, CO_U, CO_U_LIN, CO_U_ROB, N_CO, SlidingModeGains, control_law,
 )
@@ -82,12 +83,32 @@ class FrictionEstimatorCore:
 
 
 class ControllerCore:
-    """Chapter 6 sliding-mode law (or the proportional baseline) for one sample."""
+    """Chapter 6 sliding-mode law (or the proportional baseline) for one sample, and the sample
+    correction before it (:meth:`correct_sample`)."""
 
-    def __init__(self, params, gains):
+    def __init__(self, params, gains, artefacts=None):
+        from ..model.sensors import SensorArtefacts
+
         self.P = params.to_array()
         self.set_gains(gains)
         self._out = np.zeros(N_CO)
+        self._corr = np.zeros(3)
+        self._neutral_artefacts = SensorArtefacts()
+        self.set_sensor_artefacts(artefacts)
+        self.u_last = 0.0  # the last command [V] (the spool estimate of the hose correction)
+
+    def set_sensor_artefacts(self, artefacts) -> None:
+        """The sensor artefacts (:class:`~hydraulic_ros.model.sensors.SensorArtefacts`; None:
+        neutral) that :meth:`correct_sample` undoes from the next sample on."""
+        self.sa = (artefacts or self._neutral_artefacts).to_array()
+
+    def correct_sample(self, x_p: float, p1: float, p2: float) -> tuple[float, float, float]:
+        """Estimates of the true (x_p [m], p1, p2 [Pa]) of a measured sample: the known sensor
+        artefacts undone and, with hoses in the model, the chamber pressures from the port ones at
+        the last command (:func:`~.sample_correction.correct_sample`; neutral: the sample itself)."""
+        c = self._corr
+        correct_sample(float(x_p), float(p1), float(p2), self.u_last, self.P, self.sa, c)
+        return float(c[0]), float(c[1]), float(c[2])
 
     def set_gains(self, gains) -> None:
         if isinstance(gains, (SlidingModeGains, ProportionalGains)):
@@ -108,5 +129,6 @@ class ControllerCore:
         control_law(self.cfg, self.P, float(x_p), float(estimate.velocity), float(p1), float(p2),
                     float(estimate.friction), float(estimate.bristle_rate), float(xd), float(xd1), float(xd2),
                     float(xd3), o)
+        self.u_last = float(o[CO_U]) if np.isfinite(o[CO_U]) else 0.0  # what the node sends
         return ControlOutput(o[CO_U], o[CO_U_LIN], o[CO_U_ROB], o[CO_S], o[CO_F_HAT], o[CO_B], o[CO_E])
 

@@ -37,7 +37,16 @@ then exactly the thesis one):
   ``delta = DEADBAND_SMOOTHING * w`` (a smooth inverse: a pure ``w sgn(u)`` chatters
   by 2w about u = 0);
 - valve null bias ``u0``: ``u + u0`` (the spool's hydraulic null sits at ``u0``);
-  both before the saturation.
+  both before the saturation;
+- valve underlap ``w`` (all four edges open by ``w`` at null): the valve term
+  ``beta/m (A1 q1/V1 + A2 q2/V2)`` is piecewise linear in the opening, ``b_up (x + w)`` above ``w``,
+  ``b_lo (x - w)`` below ``-w`` and ``(b_up + b_lo) x + w (b_up - b_lo)`` between (both edges
+  pass: the null flow and the steeper gain), with ``b_up``, ``b_lo`` the two branches' ``b``; the
+  law solves it for the piece the demand falls on, its slope as ``b`` and its offset in ``f_hat``
+  (:func:`underlap_valve_term`);
+- pressure-dependent Coulomb friction: in the estimator's LuGre ``g``; hoses (the pressure
+  sensors at the valve ports) and the LVDT nonlinearity: undone on the samples before the
+  estimator and the law (:mod:`~hydraulic_ros.control.sample_correction`).
 
 Not here: pressure-sensor offset and gain are undone on the measurements before
 the estimator and the law (smc_controller, with :class:`~hydraulic_ros.model.sensors.SensorArtefacts`);
@@ -54,7 +63,7 @@ from numba import njit
 
 from ..model.parameters import (
     IDX_AREA1, IDX_AREA2, IDX_ASYM, IDX_BETA, IDX_CV, IDX_DEADBAND, IDX_DP0, IDX_G, IDX_KSPRING, IDX_L, IDX_M,
-    IDX_NULLBIAS, IDX_PS, IDX_PT, IDX_S0, IDX_UMAX, IDX_VD1, IDX_VD2,
+    IDX_NULLBIAS, IDX_PS, IDX_PT, IDX_S0, IDX_UMAX, IDX_UNDERLAP, IDX_VD1, IDX_VD2,
 )
 from ..model.plant import leak_flow, orifice_root, viscous_coefficient
 from ..exceptions import GainError  # noqa: F401 - re-exported
@@ -131,6 +140,19 @@ def valve_precompensation(u, P):
 
 
 @njit(cache=True, error_model="numpy")
+def underlap_valve_term(demand, b_up, b_lo, w):
+    """The piece of the underlapped valve term G(x) (piecewise linear in the opening x [V]: module
+    docstring) on which G(x) = ``demand`` [m/s^3] is solved: (slope b [m/s^3/V], offset [m/s^3]) with
+    x = (demand - offset)/b. ``b_up``, ``b_lo``: the positive and negative branches' b; ``w`` the
+    underlap [V]."""
+    if demand >= 2.0 * w * b_up:
+        return b_up, w * b_up
+    if demand <= -2.0 * w * b_lo:
+        return b_lo, -w * b_lo
+    return b_up + b_lo, w * (b_up - b_lo)
+
+
+@njit(cache=True, error_model="numpy")
 def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
     """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``."""
     m = P[IDX_M]
@@ -146,8 +168,8 @@ def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out
     s = e2 + lam1 * e1 + lam2 * e
     v1 = max(P[IDX_VD1] + a1 * x_p, 1e-3 * P[IDX_VD1])
     v2 = max(P[IDX_VD2] + a2 * (P[IDX_L] - x_p), 1e-3 * P[IDX_VD2])
-    fdot = P[IDX_S0] * zdot_hat + viscous_coefficient(v_hat, P) * acc
-    q_leak, _ = leak_flow(p1, p2, P)
+    fdot = P[IDX_S0] * zdot_hat + viscous_coefficient(v_hat, P, 0.0) * acc
+    q_leak, _ = leak_flow(p1, p2, P, 0.0)
     f_hat = -(beta * v_hat * (a1 * a1 / v1 + a2 * a2 / v2) + fdot + P[IDX_KSPRING] * v_hat
               + beta * q_leak * (a1 / v1 + a2 / v2)) / m
     if cfg[CC_LAW] == LAW_SGN:
@@ -161,14 +183,24 @@ def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out
     dP0 = P[IDX_DP0]
     ps = P[IDX_PS]
     pt = P[IDX_PT]
-    if n_lin + n_rob >= 0.0:
-        r1 = orifice_root(ps - p1, dP0)
-        r2 = orifice_root(p2 - pt, dP0)
+    w = P[IDX_UNDERLAP]
+    if w > 0.0:  # both branches' b, and the piece of the underlapped valve the demand falls on
+        b_up = beta * P[IDX_CV] * (a1 * max(orifice_root(ps - p1, dP0), 1.0) / v1
+                                   + a2 * max(orifice_root(p2 - pt, dP0), 1.0) / v2) / m
+        b_lo = beta * P[IDX_CV] * P[IDX_ASYM] * (a1 * max(orifice_root(p1 - pt, dP0), 1.0) / v1
+                                                 + a2 * max(orifice_root(ps - p2, dP0), 1.0) / v2) / m
+        b, offset = underlap_valve_term(n_lin + n_rob, b_up, b_lo, w)
+        f_hat += offset
+        n_lin -= offset
     else:
-        r1 = orifice_root(p1 - pt, dP0)
-        r2 = orifice_root(ps - p2, dP0)
-    cv = P[IDX_CV] if n_lin + n_rob >= 0.0 else P[IDX_CV] * P[IDX_ASYM]
-    b = beta * cv * (a1 * max(r1, 1.0) / v1 + a2 * max(r2, 1.0) / v2) / m
+        if n_lin + n_rob >= 0.0:
+            r1 = orifice_root(ps - p1, dP0)
+            r2 = orifice_root(p2 - pt, dP0)
+        else:
+            r1 = orifice_root(p1 - pt, dP0)
+            r2 = orifice_root(ps - p2, dP0)
+        cv = P[IDX_CV] if n_lin + n_rob >= 0.0 else P[IDX_CV] * P[IDX_ASYM]
+        b = beta * cv * (a1 * max(r1, 1.0) / v1 + a2 * max(r2, 1.0) / v2) / m
     u_lin = n_lin / b
     u_rob = n_rob / b
     umax = P[IDX_UMAX]

@@ -112,9 +112,9 @@ def _chamber_rates(P, xv, x, v, p1, p2, t):
     """(p1', p2') and their 2x2 Jacobian with respect to (p1, p2)."""
     q1, q2, _, _, dq1dp1, dq2dp2 = valve_flows(xv, p1, p2, P, t)
     v1, v2 = chamber_volumes(x, P)
-    ql, c = leak_flow(p1, p2, P)
-    be1, dbe1 = effective_bulk_modulus(p1, P)
-    be2, dbe2 = effective_bulk_modulus(p2, P)
+    ql, c = leak_flow(p1, p2, P, t)
+    be1, dbe1 = effective_bulk_modulus(p1, P, t)
+    be2, dbe2 = effective_bulk_modulus(p2, P, t)
     n1 = q1 - P[IDX_AREA1] * v - ql
     n2 = P[IDX_AREA2] * v - q2 + ql
     d1 = be1 / v1 * n1
@@ -218,7 +218,7 @@ def _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac,
         g = stribeck_g(v[k], P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
         av = speed[k]
         zd = v[k] - s0 * av * z / g
-        ff = s0 * z + s1 * zd + viscous_coefficient(v[k], P) * v[k]
+        ff = s0 * z + s1 * zd + viscous_coefficient(v[k], P, t_start + k * dt) * v[k]
         fk = P[IDX_KSPRING] * (x[k] - P[IDX_XSPRING])
         res[k] = p1[k] * a1 - p2[k] * a2 - m * P[IDX_G] - m * a[k] - ff - fk
         jac[k] = -(s0 - s1 * s0 * av / g) * sz
@@ -246,7 +246,7 @@ def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_
         sc, _ = friction_scale(x[k0], v[k0], t_start + k0 * dt, P)
         g = stribeck_g(v[k0], P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
         f = (p1[k0] * P[IDX_AREA1] - p2[k0] * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
-             - P[IDX_KSPRING] * (x[k0] - P[IDX_XSPRING]) - (P[IDX_S1] + viscous_coefficient(v[k0], P)) * v[k0])
+             - P[IDX_KSPRING] * (x[k0] - P[IDX_XSPRING]) - (P[IDX_S1] + viscous_coefficient(v[k0], P, t_start + k0 * dt)) * v[k0])
         zmax = g / P[IDX_S0]
         z0 = min(max(f / P[IDX_S0], -zmax), zmax)
         for it in range(n_iter):

@@ -93,6 +93,22 @@ EXTENSION_SPECS = (
     Spec("supply_ripple_amplitude", "Pa", "pump ripple on the supply: Ps + A sin(2 pi f t + phase)", 0.0, 1e9, default=0.0),
     Spec("supply_ripple_frequency", "Hz", "pump ripple frequency f", 0.0, 1e5, default=0.0),
     Spec("supply_ripple_phase", "rad", "pump ripple phase at t = 0 of the run", -100.0, 100.0, default=0.0),
+    # rig structure the thesis model leaves out (docs/design/structural_effects.md)
+    Spec("line_resistance", "Pa s/m^3", "hose between valve port and chamber: p_port - p_chamber = R q (0: no hose, "
+         "pressure sensors at the chambers)", 0.0, 1e14, default=0.0),
+    Spec("line_volume", "m^3", "oil volume of each hose (used when line_resistance > 0)", 0.0, 1.0, True, default=1e-6),
+    Spec("friction_pressure_coefficient", "N/Pa", "Coulomb friction rises with the chamber pressures: "
+         "alpha0 + c (p1 + p2)", 0.0, 1e-2, default=0.0),
+    Spec("load_mass", "kg", "part of mass that rides on a compliant coupling (0: rigid)", 0.0, 1e5, default=0.0),
+    Spec("load_frequency", "Hz", "coupling natural frequency sqrt(k/load_mass)/(2 pi)", 0.0, 1e5, True, default=30.0),
+    Spec("load_damping_ratio", "", "coupling damping ratio c/(2 sqrt(k load_mass))", 0.0, 10.0, default=0.01),
+    Spec("underlap_width", "V", "spool underlap: all four edges open by this much at null", 0.0, 10.0, default=0.0),
+    Spec("beta_drift_rate", "1/s", "relative change of beta per second of run time: beta (1 + r t)", -1.0, 1.0,
+         default=0.0),
+    Spec("alpha2_drift_rate", "1/s", "relative change of alpha2 per second of run time: alpha2 (1 + r t)", -1.0, 1.0,
+         default=0.0),
+    Spec("leakage_drift_rate", "m^3/(s Pa s)", "change of the laminar leak coefficient per second of run time: "
+         "c + r t (floored at 0)", -1e-8, 1e-8, default=0.0),
 )
 
 ALL_SPECS = REFERENCE_SPECS + EXTENSION_SPECS
@@ -143,6 +159,16 @@ IDX_LEAK_T = _idx["leakage_turbulent_coefficient"]
 IDX_RIP_A = _idx["supply_ripple_amplitude"]
 IDX_RIP_F = _idx["supply_ripple_frequency"]
 IDX_RIP_PH = _idx["supply_ripple_phase"]
+IDX_LINE_R = _idx["line_resistance"]
+IDX_LINE_V = _idx["line_volume"]
+IDX_FPRESS = _idx["friction_pressure_coefficient"]
+IDX_LOAD_M = _idx["load_mass"]
+IDX_LOAD_F = _idx["load_frequency"]
+IDX_LOAD_Z = _idx["load_damping_ratio"]
+IDX_UNDERLAP = _idx["underlap_width"]
+IDX_BETA_DRIFT = _idx["beta_drift_rate"]
+IDX_A2_DRIFT = _idx["alpha2_drift_rate"]
+IDX_LEAK_DRIFT = _idx["leakage_drift_rate"]
 IDX_AREA1 = len(PARAMETER_NAMES)
 IDX_AREA2 = IDX_AREA1 + 1
 N_PARAM_ARRAY = IDX_AREA2 + 1
@@ -208,6 +234,12 @@ class PlantParameters:
         if v["rod_diameter"] >= v["bore_diameter"]:
             raise ParameterError(
                 f"parameter 'rod_diameter'{where} = {v['rod_diameter']:g} m must be smaller than bore_diameter = {v['bore_diameter']:g} m")
+        if v["deadband_width"] > 0.0 and v["underlap_width"] > 0.0:
+            raise ParameterError(f"parameters 'deadband_width' and 'underlap_width'{where} are both > 0: a spool is "
+                                 "overlapped or underlapped, not both; set one of them to 0")
+        if v["load_mass"] >= v["mass"]:
+            raise ParameterError(f"parameter 'load_mass'{where} = {v['load_mass']:g} kg must be below mass = "
+                                 f"{v['mass']:g} kg (it is the part of the moving mass on the compliant coupling)")
         if v["tank_pressure"] >= v["supply_pressure"]:
             raise ParameterError(
                 f"parameter 'tank_pressure'{where} = {v['tank_pressure']:g} Pa must be below supply_pressure = {v['supply_pressure']:g} Pa")
