@@ -92,7 +92,7 @@ class ControllerCore:
         self.P = params.to_array()
         self.set_gains(gains)
         self._out = np.zeros(N_CO)
-        self._corr = np.zeros(3)
+        self._corr = np.zeros(5)
         self._neutral_artefacts = SensorArtefacts()
         self.set_sensor_artefacts(artefacts)
         self.u_last = 0.0  # the last command [V] (the spool estimate of the hose correction)
@@ -102,13 +102,14 @@ class ControllerCore:
         neutral) that :meth:`correct_sample` undoes from the next sample on."""
         self.sa = (artefacts or self._neutral_artefacts).to_array()
 
-    def correct_sample(self, x_p: float, p1: float, p2: float) -> tuple[float, float, float]:
-        """Estimates of the true (x_p [m], p1, p2 [Pa]) of a measured sample: the known sensor
-        artefacts undone and, with hoses in the model, the chamber pressures from the port ones at
-        the last command (:func:`~.sample_correction.correct_sample`; neutral: the sample itself)."""
+    def correct_sample(self, x_p: float, p1: float, p2: float) -> tuple[float, float, float, float, float]:
+        """Estimates of the true (x_p [m], p1, p2 [Pa]) of a measured sample and the pressures the
+        valve sees (p1_valve, p2_valve [Pa], for :meth:`compute`): the known sensor artefacts undone
+        and, with hoses in the model, the chamber pressures from the port ones at the last command
+        (:func:`~.sample_correction.correct_sample`; neutral: the sample itself, the pressures twice)."""
         c = self._corr
         correct_sample(float(x_p), float(p1), float(p2), self.u_last, self.P, self.sa, c)
-        return float(c[0]), float(c[1]), float(c[2])
+        return float(c[0]), float(c[1]), float(c[2]), float(c[3]), float(c[4])
 
     def set_gains(self, gains) -> None:
         if isinstance(gains, (SlidingModeGains, ProportionalGains)):
@@ -122,11 +123,14 @@ class ControllerCore:
         self.P = params.to_array()
 
     def compute(self, x_p: float, p1: float, p2: float, estimate: FrictionEstimate,
-                reference) -> ControlOutput:
-        """``reference``: (x_d, x_d', x_d'', x_d''') or a reference array evaluated at t via ``at``."""
+                reference, valve_pressures=None) -> ControlOutput:
+        """``reference``: (x_d, x_d', x_d'', x_d''') or a reference array evaluated at t via ``at``;
+        ``valve_pressures``: (p1, p2) the valve sees [Pa] (default the chamber pressures ``p1``, ``p2``;
+        behind hoses the port pressures of :meth:`correct_sample`)."""
         xd, xd1, xd2, xd3 = reference
+        pv1, pv2 = (p1, p2) if valve_pressures is None else valve_pressures
         o = self._out
-        control_law(self.cfg, self.P, float(x_p), float(estimate.velocity), float(p1), float(p2),
+        control_law(self.cfg, self.P, float(x_p), float(estimate.velocity), float(p1), float(p2), float(pv1), float(pv2),
                     float(estimate.friction), float(estimate.bristle_rate), float(xd), float(xd1), float(xd2),
                     float(xd3), o)
         self.u_last = float(o[CO_U]) if np.isfinite(o[CO_U]) else 0.0  # what the node sends

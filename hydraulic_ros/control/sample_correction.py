@@ -11,7 +11,9 @@ chamber pressures:
   ports, so each chamber pressure is the port pressure less the hose's drop at the flow the valve
   passes, ``p1 = p1_port - R q1``, ``p2 = p2_port + R q2`` (q2 out of chamber 2), with ``q`` from
   the model's valve flows at the port pressures and the spool taken at the last command (the law's
-  own valve model, x_v = u). The hose's oil volume (its filling flow) is not compensated.
+  own valve model, x_v = u). The chamber estimates feed the estimator and the law's acceleration;
+  the port pressures stay what the valve model of the law sees. The hose's oil volume (its filling
+  flow, a lag of R V_line/beta between valve and chamber) is not compensated.
 
 Neutral artefacts and R = 0 pass a sample through bit for bit. :func:`control_step` is the one
 sample of estimator and law that the simulator's runner, the Radau reference and the nodes'
@@ -43,11 +45,13 @@ def chamber_pressures_from_ports(pp1, pp2, x_v, P):
 
 @njit(cache=True, error_model="numpy")
 def correct_sample(x_meas, p1_meas, p2_meas, u_prev, P, sa, out):
-    """``out`` = (x_p, p1, p2) estimated from a measured sample: the known sensor artefacts ``sa``
-    undone (:func:`~hydraulic_ros.model.sensors.unsense`), then the hoses' drop
-    (:func:`chamber_pressures_from_ports`, spool at the last command ``u_prev`` [V])."""
+    """``out`` = (x_p, p1, p2, p1_valve, p2_valve) estimated from a measured sample: the known sensor
+    artefacts ``sa`` undone (:func:`~hydraulic_ros.model.sensors.unsense`) give the position and the
+    pressures the valve sees (``*_valve``), the hoses' drop (:func:`chamber_pressures_from_ports`,
+    spool at the last command ``u_prev`` [V]) the chamber pressures."""
     unsense(x_meas, p1_meas, p2_meas, sa, out)
-    out[1], out[2] = chamber_pressures_from_ports(out[1], out[2], u_prev, P)
+    out[3], out[4] = out[1], out[2]
+    out[1], out[2] = chamber_pressures_from_ports(out[3], out[4], u_prev, P)
 
 
 @njit(cache=True, error_model="numpy")
@@ -62,12 +66,14 @@ def corrects_samples(P, sa):
 @njit(cache=True, error_model="numpy", inline="always")
 def control_step(cfg, P, est_cfg, sa, correct, est, x_meas, p1_meas, p2_meas, u_prev, dt, xd, xd1, xd2, xd3, corr,
                  out):
-    """One control sample: :func:`correct_sample` into ``corr`` (when ``correct``, from
+    """One control sample: :func:`correct_sample` into ``corr`` (5 entries; when ``correct``, from
     :func:`corrects_samples`; else the sample as measured), the friction estimator (in place on
     ``est``), the law (into ``out``). Returns the command [V]."""
+    pv1, pv2 = p1_meas, p2_meas
     if correct:
         correct_sample(x_meas, p1_meas, p2_meas, u_prev, P, sa, corr)
-        x_meas, p1_meas, p2_meas = corr[0], corr[1], corr[2]
+        x_meas, p1_meas, p2_meas, pv1, pv2 = corr[0], corr[1], corr[2], corr[3], corr[4]
     friction_estimator_step(est, x_meas, p1_meas, p2_meas, dt, P, est_cfg)
-    control_law(cfg, P, x_meas, est[FE_V], p1_meas, p2_meas, est[FE_F], est[FE_ZDOT], xd, xd1, xd2, xd3, out)
+    control_law(cfg, P, x_meas, est[FE_V], p1_meas, p2_meas, pv1, pv2, est[FE_F], est[FE_ZDOT], xd, xd1, xd2, xd3,
+                out)
     return out[CO_U]

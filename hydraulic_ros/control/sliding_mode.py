@@ -44,9 +44,11 @@ then exactly the thesis one):
   pass: the null flow and the steeper gain), with ``b_up``, ``b_lo`` the two branches' ``b``; the
   law solves it for the piece the demand falls on, its slope as ``b`` and its offset in ``f_hat``
   (:func:`underlap_valve_term`);
-- pressure-dependent Coulomb friction: in the estimator's LuGre ``g``; hoses (the pressure
-  sensors at the valve ports) and the LVDT nonlinearity: undone on the samples before the
-  estimator and the law (:mod:`~hydraulic_ros.control.sample_correction`).
+- pressure-dependent Coulomb friction: in the estimator's LuGre ``g``; the LVDT nonlinearity:
+  undone on the samples before the estimator and the law; hoses (the pressure sensors at the
+  valve ports): the chamber pressures estimated from the port ones for the estimator, the
+  acceleration and the leak, while ``b`` keeps the port pressures the valve sees
+  (:mod:`~hydraulic_ros.control.sample_correction`).
 
 Not here: pressure-sensor offset and gain are undone on the measurements before
 the estimator and the law (smc_controller, with :class:`~hydraulic_ros.model.sensors.SensorArtefacts`);
@@ -153,8 +155,10 @@ def underlap_valve_term(demand, b_up, b_lo, w):
 
 
 @njit(cache=True, error_model="numpy")
-def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
-    """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``."""
+def smc_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
+    """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``. ``p1``,
+    ``p2``: the chamber pressures [Pa] (acceleration, leak); ``pv1``, ``pv2``: those the valve sees
+    (its flows in ``b``: the port pressures behind hoses, else the same)."""
     m = P[IDX_M]
     a1 = P[IDX_AREA1]
     a2 = P[IDX_AREA2]
@@ -185,20 +189,20 @@ def smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out
     pt = P[IDX_PT]
     w = P[IDX_UNDERLAP]
     if w > 0.0:  # both branches' b, and the piece of the underlapped valve the demand falls on
-        b_up = beta * P[IDX_CV] * (a1 * max(orifice_root(ps - p1, dP0), 1.0) / v1
-                                   + a2 * max(orifice_root(p2 - pt, dP0), 1.0) / v2) / m
-        b_lo = beta * P[IDX_CV] * P[IDX_ASYM] * (a1 * max(orifice_root(p1 - pt, dP0), 1.0) / v1
-                                                 + a2 * max(orifice_root(ps - p2, dP0), 1.0) / v2) / m
+        b_up = beta * P[IDX_CV] * (a1 * max(orifice_root(ps - pv1, dP0), 1.0) / v1
+                                   + a2 * max(orifice_root(pv2 - pt, dP0), 1.0) / v2) / m
+        b_lo = beta * P[IDX_CV] * P[IDX_ASYM] * (a1 * max(orifice_root(pv1 - pt, dP0), 1.0) / v1
+                                                 + a2 * max(orifice_root(ps - pv2, dP0), 1.0) / v2) / m
         b, offset = underlap_valve_term(n_lin + n_rob, b_up, b_lo, w)
         f_hat += offset
         n_lin -= offset
     else:
         if n_lin + n_rob >= 0.0:
-            r1 = orifice_root(ps - p1, dP0)
-            r2 = orifice_root(p2 - pt, dP0)
+            r1 = orifice_root(ps - pv1, dP0)
+            r2 = orifice_root(pv2 - pt, dP0)
         else:
-            r1 = orifice_root(p1 - pt, dP0)
-            r2 = orifice_root(ps - p2, dP0)
+            r1 = orifice_root(pv1 - pt, dP0)
+            r2 = orifice_root(ps - pv2, dP0)
         cv = P[IDX_CV] if n_lin + n_rob >= 0.0 else P[IDX_CV] * P[IDX_ASYM]
         b = beta * cv * (a1 * max(r1, 1.0) / v1 + a2 * max(r2, 1.0) / v2) / m
     u_lin = n_lin / b
@@ -230,9 +234,9 @@ def proportional_law(cfg, P, x_p, xd, out):
 
 
 @njit(cache=True, error_model="numpy")
-def control_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
-    """Dispatch on the controller kind (SMC or proportional)."""
+def control_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
+    """Dispatch on the controller kind (SMC or proportional); pressures as :func:`smc_law` takes them."""
     if cfg[CC_KIND] == KIND_PROPORTIONAL:
         proportional_law(cfg, P, x_p, xd, out)
     else:
-        smc_law(cfg, P, x_p, v_hat, p1, p2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out)
+        smc_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out)

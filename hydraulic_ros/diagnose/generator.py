@@ -6,7 +6,10 @@ and validates on the rest). The true plant carries the injected effects (plant e
 parameters) on top of a base parameter set that may differ from what the diagnosis is told (a
 model "off" by some per cent); the measured signals come from the true states through
 :class:`SensorChain`: white noise, 16-bit quantisation over the rig's ranges, optional mains
-hum, pressure-sensor offset and gain, and a first- or second-order position lag. The plant is
+hum, pressure-sensor offset and gain, the LVDT's static nonlinearity and a first- or
+second-order position lag; behind hoses (``line_resistance`` > 0) the pressure sensors read the
+valve ports. The controller sees the true signals with the typical noise (the pressures at the
+sensors: the ports behind hoses), not the chain's artefacts. The plant is
 integrated by the simulator's Rosenbrock method with ``n_sub`` substeps per 1 ms sample, not
 by anything the diagnosis uses.
 """
@@ -18,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..model.parameters import load_parameters
+from ..model.sensors import TYPICAL_NOISE
 from ..recording import Recording
 from ..sim.closed_loop import SensorModel, simulate_closed_loop
 from .sensors import SensorArtefacts
@@ -28,22 +32,25 @@ SAMPLE = 1e-3  # s
 @dataclass(frozen=True)
 class SensorChain:
     """Measured = quantise(artefacts(true) + hum + noise): the artefacts (pressure offset and gain,
-    position lag 1/(tau s + 1)^order) are a :class:`SensorArtefacts`, the diagnosis' own model of them."""
+    the LVDT's nonlinearity x + q (x - centre)^2 and lag 1/(tau s + 1)^order) are a
+    :class:`SensorArtefacts`, the diagnosis' own model of them. Noise defaults: the typical levels
+    (:data:`~hydraulic_ros.model.sensors.TYPICAL_NOISE`)."""
 
-    noise_x_p: float = 5e-6
-    noise_p: float = 2e3
-    noise_x_v: float = 5e-3
+    noise_x_p: float = TYPICAL_NOISE["x_p"]
+    noise_p: float = TYPICAL_NOISE["p1"]
+    noise_x_v: float = TYPICAL_NOISE["x_v"]
     bits: int = 16  # ADC: u, x_v over +-10 V; x_p over 0..0.1524 m; p1, p2 over 0..2 MPa
     hum_amplitude: float = 0.0  # Pa on both pressure channels
     hum_frequency: float = 60.0
     artefacts: SensorArtefacts = SensorArtefacts()
 
     def measure(self, true: dict, rng, dt: float = SAMPLE) -> dict:
-        """Measured columns from true ``x_v``, ``x_p``, ``p1``, ``p2``, ``u`` sampled every ``dt``."""
+        """Measured columns from true ``x_v``, ``x_p``, ``p1``, ``p2``, ``u`` sampled every ``dt``; the
+        pressure sensors read ``p1_port``, ``p2_port`` where given (hoses), else ``p1``, ``p2``."""
         art = self.artefacts
         n = true["x_p"].size
         t = np.arange(n) * dt
-        x = true["x_p"]
+        x = art.measured_position(true["x_p"])
         for _ in range(art.position_lag_order if art.position_lag > 0 else 0):
             x = _lag(x, dt, art.position_lag)
         hum_phase = rng.uniform(0, 2 * np.pi)
@@ -52,7 +59,7 @@ class SensorChain:
                "x_v": _quantise(true["x_v"] + rng.normal(0, self.noise_x_v, n), -10.0, 10.0, self.bits),
                "u": _quantise(true["u"], -10.0, 10.0, self.bits)}
         for c in ("p1", "p2"):
-            p = art.measured_pressure(true[c], c) + hum
+            p = art.measured_pressure(true.get(c + "_port", true[c]), c) + hum
             out[c] = _quantise(p + rng.normal(0, self.noise_p, n), 0.0, 2e6, self.bits)
         return out
 
@@ -103,9 +110,16 @@ def inject_effects(base, effects: dict | None):
 
 def _continued(plant, t0: float):
     """The plant of a segment that starts at run time t0 while the simulator restarts t at 0:
-    friction drift (alpha (1 + r t)) and supply ripple (phase) carried over."""
+    friction drift (alpha (1 + r t)), thermal drift (beta (1 + r t), alpha2 (1 + r t), laminar leak
+    c + r t) and supply ripple (phase) carried over."""
     r = plant["friction_drift_rate"]
     changes = {}
+    for name, rate in (("beta", "beta_drift_rate"), ("alpha2", "alpha2_drift_rate")):
+        if plant[rate]:  # v (1 + r (t0 + t)) = v k (1 + r/k t) with k = 1 + r t0
+            k = 1.0 + plant[rate] * t0
+            changes.update({name: plant[name] * k, rate: plant[rate] / k})
+    if plant["leakage_drift_rate"]:  # c + r (t0 + t), floored at 0 as the plant floors it
+        changes["leakage_coefficient"] = max(plant["leakage_coefficient"] + plant["leakage_drift_rate"] * t0, 0.0)
     if r:
         k = 1.0 + r * t0
         changes.update(alpha0=plant["alpha0"] * k, alpha1=plant["alpha1"] * k, friction_drift_rate=r / k,
@@ -175,6 +189,10 @@ def generate(effects: dict | None = None, duration: float = 20.0, seed: int = 0,
         state = r.state[-1].copy()
         t0 += m * SAMPLE
     true = {k: np.concatenate([r[k + "_true"] for r in logs]) for k in ("x_v", "x_p", "v_p", "p1", "p2", "z")}
+    if plant["line_resistance"] > 0.0:  # the pressures at the valve ports, where the sensors sit
+        true.update({k: np.concatenate([r[k + "_true"] for r in logs]) for k in ("p1_port", "p2_port")})
+    if plant["load_mass"] > 0.0:
+        true.update({k: np.concatenate([r[k + "_true"] for r in logs]) for k in ("x_L", "v_L")})
     true["u"] = np.concatenate([r["u"] for r in logs])
     meas = chain.measure(true, rng)
     x_ref = np.concatenate([r["x_ref"] for r in logs])
@@ -182,10 +200,10 @@ def generate(effects: dict | None = None, duration: float = 20.0, seed: int = 0,
                     p2=meas["p2"], x_ref=x_ref, source=f"generator seed={seed} {controller} {effects or 'clean'}")
     if supply_sensor:
         t = np.arange(n) * SAMPLE
-        ps = true_supply_pressure(plant, t, true["x_v"], true["p1"], true["p2"])
+        ps = true_supply_pressure(plant, t, true["x_v"], true.get("p1_port", true["p1"]), true.get("p2_port", true["p2"]))
         hum_ps = chain.hum_amplitude * np.sin(2 * np.pi * chain.hum_frequency * t + rng.uniform(0, 2 * np.pi))
         rec.p_s = _quantise(ps + hum_ps + rng.normal(0, chain.noise_p, n), 0.0, 2e6, chain.bits)
-    rec.truth = true  # true states (x_v, x_p, v_p, p1, p2, z) and the true plant, for tests
+    rec.truth = true  # true states (x_v, x_p, v_p, p1, p2, z; p1_port, p2_port, x_L, v_L) and the true plant, for tests
     rec.true_plant = plant
     return rec
 

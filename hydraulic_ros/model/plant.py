@@ -434,8 +434,8 @@ def reference_jacobian(t, y, u, P, J):
     """The Jacobian of :func:`plant_jacobian` without the structural effects' terms: exact for a
     plant whose :func:`plant_layout` is the structured 7-state one (the integrator's fast path)."""
     n = y.shape[0]
-    for i in range(7):
-        for j in range(7):
+    for i in range(n):
+        for j in range(n):
             J[i, j] = 0.0
     tau = P[IDX_TAU]
     taud = P[IDX_TAUD]

@@ -14,7 +14,9 @@ group), even where both start from the same file. Every catalogue effect is one
 of them (valve null bias, deadband, asymmetry, delay; leakage, payload as
 ``mass``, load spring, friction forms), and the true sensor chain is too:
 ``pressure_sensor_offset_p1/_p2``, ``pressure_sensor_gain_p1/_p2`` (measured =
-gain p + offset), ``position_sensor_lag`` and ``_order`` (LVDT 1/(tau s + 1)^n).
+gain p + offset), ``position_sensor_quadratic`` and ``_centre`` (LVDT nonlinearity),
+``position_sensor_lag`` and ``_order`` (LVDT 1/(tau s + 1)^n); behind hoses
+(``line_resistance`` > 0) the pressure sensors read the valve ports.
 A file keyed ``/**/plant_sim:`` (``config/effects/*.yaml``) reaches plant_sim
 only, so it hides an effect from everything else in the graph. Every accepted change
 rebuilds the simulator from the next step on, state kept (a new
@@ -105,8 +107,8 @@ from std_msgs.msg import Float64
 
 from .. import topics
 from ..exceptions import IntegrationError, NodeStartupError
-from ..model.plant import P1, P2, XP, XV
-from ..sim.closed_loop import TYPICAL_NOISE
+from ..model.plant import XP, XV
+from ..model.sensors import TYPICAL_NOISE
 from ..sim.integrator import PlantSimulator
 from .cdr import parse_stamp_raw
 from .messages import SensorSamplePublisher, float_to_stamp
@@ -288,10 +290,11 @@ class PlantSim(Node):
     # --- sample ----------------------------------------------------------------------------
     def _measure(self):
         y = self.sim.state
-        x_p, p1, p2, x_v = y[XP], y[P1], y[P2], y[XV]
+        x_p, x_v = y[XP], y[XV]
+        p1, p2 = self.sim.sensor_pressures()  # the valve ports' behind hoses, else the chambers'
         artefacts, lag = self.sensor_chain
         if artefacts is not None:  # the true sensor chain (parameters pressure_sensor_* / position_sensor_*)
-            x_p = lag(x_p)
+            x_p = lag(artefacts.measured_position(x_p))
             p1, p2 = artefacts.measured_pressure(p1, "p1"), artefacts.measured_pressure(p2, "p2")
         if self.value("sensor_noise"):
             r = self.rng.standard_normal(4)

@@ -146,11 +146,11 @@ PARAMS = ParamTable(
           "far from the sensor sample; otherwise hold setpoint with derivatives 0", "s", low=0.0, high=10.0),
     Param("diagnostics_decimation", int, 1, "publish the diagnostics on every N-th cycle", low=1, high=100000),
     plant_model_params("model"),
-    # the pressure part of the sensor chain, undone on every sample before the estimator and the law
-    # (hydraulic-diagnose --write-params writes these names); the LVDT lag is not compensated, so the
-    # controller does not declare position_sensor_lag (a parameter it would accept and ignore)
+    # the sensor chain's pressure part and LVDT nonlinearity, undone on every sample before the estimator
+    # and the law (hydraulic-diagnose --write-params writes these names); the LVDT lag is not compensated,
+    # so the controller does not declare position_sensor_lag (a parameter it would accept and ignore)
     sensor_params(("pressure_sensor_offset_p1", "pressure_sensor_offset_p2", "pressure_sensor_gain_p1",
-                   "pressure_sensor_gain_p2")),
+                   "pressure_sensor_gain_p2", "position_sensor_quadratic", "position_sensor_centre")),
 )
 UNCOMPENSATED = {"valve_delay": "a transport delay is not compensated (no predictor; README, Closing the loop)",
                  "air_fraction": "entrained air is not compensated", "supply_droop": "supply droop is not compensated",
@@ -161,7 +161,7 @@ shared with the other nodes) and logged once as not compensated."""
 
 
 def _pressure_correction(v):
-    """The pressure sensors' offset and gain to undo (None when neutral: samples pass untouched)."""
+    """The sensor artefacts to undo: pressure offset and gain, LVDT nonlinearity (None when neutral)."""
     a = build_sensor_artefacts(v)
     return None if a.is_neutral() else a
 
@@ -201,6 +201,7 @@ class SmcController(RawSensorInput, Node):
         self.estimator = FrictionEstimatorCore(self.params, self.period)
         self.estimator.set_config(b.built["estimator"])
         self.sensor = b.built["sensor"]
+        self.core.set_sensor_artefacts(self.sensor)
         self._note_uncompensated(self.params)
 
         self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND, COMMAND_QOS)
@@ -236,6 +237,7 @@ class SmcController(RawSensorInput, Node):
     def _apply(self, changes, built) -> None:
         if "sensor" in built:
             self.sensor = built["sensor"]
+            self.core.set_sensor_artefacts(self.sensor)
         if "model" in built:
             self._note_uncompensated(built["model"])
             self.params = built["model"]
@@ -346,11 +348,11 @@ class SmcController(RawSensorInput, Node):
         if self.setpoint is None:
             self.setpoint = float(x_p)  # hold where the piston is
             self.get_logger().info(f"no setpoint yet: holding x_p = {x_p:.4f} m")
-        if self.sensor is not None:  # pressure sensor offset and gain undone (None: neutral)
-            p1, p2 = self.sensor.true_pressure(p1, "p1"), self.sensor.true_pressure(p2, "p2")
+        # known sensor artefacts undone, chamber pressures from the port ones behind hoses (neutral: as measured)
+        x_p, p1, p2, pv1, pv2 = self.core.correct_sample(x_p, p1, p2)
         est = self.estimator.update(x_p, p1, p2)
         ref = self.reference(key[0] + key[1] * 1e-9)
-        out = self.core.compute(x_p, p1, p2, est, ref)
+        out = self.core.compute(x_p, p1, p2, est, ref, valve_pressures=(pv1, pv2))
         u = float(out.u) if math.isfinite(out.u) else 0.0
         self.pub_cmd.publish(self._t_cmd.pack(u))
         self.cycles += 1

@@ -176,7 +176,7 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y, n_steps, dt, n_s
     est = np.zeros(N_FE)
     out = np.zeros(N_CO)
     meas = np.zeros(4)
-    corr = np.zeros(3)
+    corr = np.zeros(5)
     sa, lag, slots = _start_sensors(y, sc, P_plant)
     i1, i2 = slots[0], slots[1]
     correct = corrects_samples(P_model, sa_model)

@@ -1,9 +1,11 @@
-"""The simulator against scipy Radau across the thesis' sigma1 range (issue 9's accuracy grid).
+"""The simulator against scipy Radau across the thesis' sigma1 range (issue 9's accuracy grid),
+and on the rig structures the thesis leaves out (issue 18).
 
 Cases: sigma1 in ``GRID_SIGMA1`` (1.64e3 .. 8e5 N s/m, the rest of the default plant unchanged)
 x {open loop with 10 V, 3 V and 0.5 V held for 6 s from rest at 50 mm; the closed-loop SMC
-(1 kHz gains) 20 mm step for 8 s}. The measure is the RMS of the position difference over the
-1 ms samples; the target is < 1 um.
+(1 kHz gains) 20 mm step for 8 s}; and each structural effect of ``STRUCTURAL_CASES`` (at the
+size of the shared recordings s03-s08) in the same closed loop for ``STRUCTURAL_DURATION``. The
+measure is the RMS of the position difference over the 1 ms samples; the target is < 1 um.
 
 References. Radau on the project's own ``plant_rhs``/``plant_jacobian`` at rtol 1e-10 (and
 1e-8, to see whether the run is sensitive to breakaway timing: then they differ by > 1 um). For a
@@ -32,7 +34,8 @@ import numpy as np
 
 from ..control.estimators import estimator_config
 from ..model.parameters import load_parameters
-from .closed_loop import simulate_closed_loop, simulate_open_loop
+from ..model.sensors import SensorArtefacts
+from .closed_loop import SensorModel, simulate_closed_loop, simulate_open_loop
 from .reference import reference_closed_loop, reference_open_loop
 from .thesis_runs import STEP_GAINS_1KHZ, STEP_START, step_reference
 
@@ -46,6 +49,17 @@ TIGHT = {"rtol": 1e-13, "atol_scale": 1e-2}
 QUANTUM_M = 1e-11  # stored positions are multiples of this
 SPOT_CHECK_S = 0.25
 DT = 1e-3
+# the structural effects at the sizes of the shared recordings s03-s08 (plant changes, sensor artefacts)
+STRUCTURAL_CASES = {
+    "pressure_line": ({"line_resistance": 1.5e9, "line_volume": 6e-6}, {}),
+    "pressure_dependent_friction": ({"friction_pressure_coefficient": 5e-5, "alpha0": 24.0}, {}),
+    "load_compliance": ({"load_mass": 0.35, "load_frequency": 30.0, "load_damping_ratio": 0.004}, {}),
+    "valve_underlap": ({"underlap_width": 0.35}, {}),
+    "position_sensor_nonlinearity": ({}, {"position_quadratic": -0.6, "position_centre": 0.07}),
+    "thermal_drift": ({"beta_drift_rate": -0.08 / 30.0, "alpha2_drift_rate": -0.3 / 30.0,
+                       "leakage_drift_rate": 1e-12 / 30.0}, {}),
+}
+STRUCTURAL_DURATION = 3.0  # s
 
 
 def rms(a, b) -> float:
@@ -56,12 +70,24 @@ def grid_params(sigma1: float):
     return load_parameters().replace(sigma1=float(sigma1))
 
 
-def closed_loop_key(sigma1: float) -> str:
+def case_setup(case) -> tuple:
+    """(plant, sensor artefacts, closed-loop duration [s]) of a case: a sigma1 of the grid [N s/m] or
+    the name of a structural effect (``STRUCTURAL_CASES``)."""
+    if isinstance(case, str):
+        plant, sensors = STRUCTURAL_CASES[case]
+        return load_parameters().replace(**plant), SensorArtefacts(**sensors), STRUCTURAL_DURATION
+    return grid_params(case), SensorArtefacts(), CLOSED_LOOP_DURATION
+
+
+def closed_loop_key(case) -> str:
     """Hash of everything a closed-loop reference depends on besides the equations' code."""
+    params, sensors, duration = case_setup(case)
     h = hashlib.sha256()
-    for a in (grid_params(sigma1).to_array(), STEP_GAINS_1KHZ.to_array(), step_reference().to_array(),
-              estimator_config(), np.array([CLOSED_LOOP_DURATION, DT, RTOL, RTOL_COARSE])):
+    for a in (params.to_array(), STEP_GAINS_1KHZ.to_array(), step_reference().to_array(),
+              estimator_config(), np.array([duration, DT, RTOL, RTOL_COARSE])):
         h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    if isinstance(case, str):
+        h.update(sensors.to_array().tobytes())
     return h.hexdigest()
 
 
@@ -99,45 +125,51 @@ def _decode(d) -> np.ndarray:
     return np.cumsum(d) * QUANTUM_M
 
 
-def reference_file(directory: str, sigma1: float) -> str:
-    return os.path.join(directory, f"closed_loop_sigma1_{sigma1:g}.npz")
+def reference_file(directory: str, case) -> str:
+    name = f"closed_loop_{case}.npz" if isinstance(case, str) else f"closed_loop_sigma1_{case:g}.npz"
+    return os.path.join(directory, name)
 
 
-def closed_loop_reference(sigma1: float, duration: float = CLOSED_LOOP_DURATION, rtol: float = RTOL, **kw):
-    """Radau closed loop of a grid case: (t, states, u)."""
-    return reference_closed_loop(grid_params(sigma1), STEP_GAINS_1KHZ, step_reference(), duration, DT, rtol=rtol, **kw)
+def closed_loop_reference(case, duration: float | None = None, rtol: float = RTOL, **kw):
+    """Radau closed loop of a case (a grid sigma1 or a structural effect's name): (t, states, u)."""
+    params, sensors, full = case_setup(case)
+    return reference_closed_loop(params, STEP_GAINS_1KHZ, step_reference(), full if duration is None else duration, DT,
+                                 rtol=rtol, sensors=sensors, **kw)
 
 
-def write_closed_loop_references(directory: str, progress=print) -> None:
+def write_closed_loop_references(directory: str, progress=print, cases=GRID_SIGMA1) -> None:
     os.makedirs(directory, exist_ok=True)
-    for s1 in GRID_SIGMA1:
+    for case in cases:
         t0 = time.perf_counter()
-        _, y10, _ = closed_loop_reference(s1)
-        _, y8, _ = closed_loop_reference(s1, rtol=RTOL_COARSE)
+        _, y10, _ = closed_loop_reference(case)
+        _, y8, _ = closed_loop_reference(case, rtol=RTOL_COARSE)
         extra = {}
         if rms(y8[:, 2], y10[:, 2]) > TARGET_RMS_M:  # sensitive: also the tight solve
-            extra["x_tight"] = _encode(closed_loop_reference(s1, rtol=TIGHT["rtol"], atol_scale=TIGHT["atol_scale"])[1][:, 2])
-        meta = {"sigma1": s1, "key": closed_loop_key(s1), "rtol": RTOL, "rtol_coarse": RTOL_COARSE, "quantum_m": QUANTUM_M,
-                "generated_by": "python -m hydraulic_ros.sim.radau_grid --write DIR"}
-        np.savez_compressed(reference_file(directory, s1), x_r10=_encode(y10[:, 2]), x_r8=_encode(y8[:, 2]),
+            extra["x_tight"] = _encode(closed_loop_reference(case, rtol=TIGHT["rtol"], atol_scale=TIGHT["atol_scale"])[1][:, 2])
+        meta = {("effect" if isinstance(case, str) else "sigma1"): case, "key": closed_loop_key(case), "rtol": RTOL,
+                "rtol_coarse": RTOL_COARSE, "quantum_m": QUANTUM_M,
+                "generated_by": "python -m hydraulic_ros.sim.radau_grid --write DIR" + (" --structural" if isinstance(case, str) else "")}
+        np.savez_compressed(reference_file(directory, case), x_r10=_encode(y10[:, 2]), x_r8=_encode(y8[:, 2]),
                             meta=np.array(json.dumps(meta)), **extra)
-        progress(f"sigma1 {s1:g}: {time.perf_counter() - t0:.0f} s, R8 vs R10 {rms(y8[:, 2], y10[:, 2]):.2g} m")
+        progress(f"{case}: {time.perf_counter() - t0:.0f} s, R8 vs R10 {rms(y8[:, 2], y10[:, 2]):.2g} m")
 
 
-def load_closed_loop_reference(directory: str, sigma1: float) -> dict:
-    with np.load(reference_file(directory, sigma1)) as z:
+def load_closed_loop_reference(directory: str, case) -> dict:
+    with np.load(reference_file(directory, case)) as z:
         d = {"meta": json.loads(str(z["meta"])), "x_r10": _decode(z["x_r10"]), "x_r8": _decode(z["x_r8"])}
         if "x_tight" in z:
             d["x_tight"] = _decode(z["x_tight"])
     return d
 
 
-def closed_loop_case(directory: str, sigma1: float) -> dict:
+def closed_loop_case(directory: str, case) -> dict:
     """Fast simulator against the stored references of one closed-loop case."""
-    ref = load_closed_loop_reference(directory, sigma1)
-    fast = simulate_closed_loop(grid_params(sigma1), STEP_GAINS_1KHZ, step_reference(), CLOSED_LOOP_DURATION, DT)
+    ref = load_closed_loop_reference(directory, case)
+    params, sensors, duration = case_setup(case)
+    fast = simulate_closed_loop(params, STEP_GAINS_1KHZ, step_reference(), duration, DT,
+                                sensors=SensorModel(artefacts=sensors))
     d = _judge(fast["x_p_true"], ref["x_r10"], ref["x_r8"], ref.get("x_tight"))
-    d["key_matches"] = ref["meta"]["key"] == closed_loop_key(sigma1)
+    d["key_matches"] = ref["meta"]["key"] == closed_loop_key(case)
     return d
 
 
@@ -145,10 +177,17 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hydraulic_ros.sim.radau_grid", description=__doc__.split("\n\n")[0])
     ap.add_argument("--write", metavar="DIR", help="generate the closed-loop Radau references into DIR")
     ap.add_argument("--references", metavar="DIR", help="compare the closed loop with the references in DIR")
+    ap.add_argument("--structural", action="store_true", help="the structural effects' cases (STRUCTURAL_CASES) "
+                    "instead of the sigma1 grid")
     args = ap.parse_args(argv)
+    cases = tuple(STRUCTURAL_CASES) if args.structural else GRID_SIGMA1
     if args.write:
-        write_closed_loop_references(args.write, progress=lambda m: print(m, file=sys.stderr, flush=True))
+        write_closed_loop_references(args.write, progress=lambda m: print(m, file=sys.stderr, flush=True), cases=cases)
     refs = args.write or args.references
+    if args.structural:
+        for case in cases:
+            print(json.dumps({"effect": case, "closed_loop": True, **closed_loop_case(refs, case)}), flush=True)
+        return 0
     for s1 in GRID_SIGMA1:
         for u in OPEN_LOOP_COMMANDS:
             print(json.dumps({"sigma1": s1, "u": u, **open_loop_case(s1, u)}), flush=True)

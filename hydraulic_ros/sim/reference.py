@@ -80,7 +80,7 @@ def reference_closed_loop(params, controller, reference, duration: float, dt: fl
     est = np.zeros(N_FE)
     out = np.zeros(N_CO)
     meas = np.zeros(3)
-    corr = np.zeros(3)
+    corr = np.zeros(5)
     states = np.zeros((n, ns))
     us = np.zeros(n)
     u = 0.0
