@@ -62,7 +62,8 @@ def sensed_position(x, q, centre):
 def position_from_sensed(xm, q, centre):
     """Exact inverse of :func:`sensed_position`: the physical root (the one that tends to ``xm`` as
     q -> 0), ``centre + 2 w / (1 + sqrt(1 + 4 q w))`` with ``w = xm - centre`` (the cancellation-free
-    form); a reading past the parabola's apex gives the apex. Scalar or array."""
+    form), exact wherever the reading rises with the position (1 + 2 q (x - centre) > 0); a reading past
+    the parabola's apex gives the apex. Scalar or array."""
     if q == 0.0:
         return xm
     w = xm - centre
