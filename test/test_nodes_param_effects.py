@@ -24,6 +24,7 @@ from hydraulic_ros.nodes import friction_estimator as fe_mod
 from hydraulic_ros.nodes import hardware_bridge as hb_mod
 from hydraulic_ros.nodes import plant_sim as ps_mod
 from hydraulic_ros.nodes import smc_controller as sc_mod
+from hydraulic_ros.model.sensors import SensorArtefacts
 from hydraulic_ros.sim.integrator import PlantSimulator
 
 PLANT = load_parameters()
@@ -77,7 +78,18 @@ def plant_model_value(name, params):
         return 9.0
     if name == "leakage_turbulent_coefficient":
         return 1.2e-9  # the size of the shared set's c6 (a turbulent leak)
+    structural = {"line_resistance": 1.5e9, "friction_pressure_coefficient": 5e-5, "load_mass": 0.2,
+                  "underlap_width": 0.35, "beta_drift_rate": -0.003, "alpha2_drift_rate": -0.01,
+                  "leakage_drift_rate": 3e-14}  # the shared set's s03-s08 sizes
+    if name in structural:
+        return structural[name]
     return 1.1 * v if v else 1.0
+
+
+def clear_overlap(node, name):
+    """Before the underlap is set: an overlapped spool (deadband, set earlier in the loop) cannot be underlapped."""
+    if name == "underlap_width":
+        set_ok(node, "deadband_width", 0.0)
 
 
 # --- smc_controller ------------------------------------------------------------------------------
@@ -109,6 +121,7 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
             checked.add(e.name)
         # the plant model: the law and the controller's own estimator run on the new parameters
         for name in PARAMETER_NAMES:
+            clear_overlap(node, name)
             new = node.params.replace(**{name: plant_model_value(name, node.params)})
             set_ok(node, name, new[name])
             assert np.array_equal(node.core.P, new.to_array()) and np.array_equal(node.estimator.P, new.to_array()), name
@@ -149,6 +162,7 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
         assert len(diags) == 3 and len(sent) == 12
         checked.add("diagnostics_decimation")
         # the pressure sensors' offset and gain: the estimator and the law see (measured - offset)/gain
+        set_ok(node, "line_resistance", 0.0)  # (behind hoses, set in the loop above, less the hoses' drop)
         seen = []
         node.estimator.update = lambda x, p1, p2: seen.append((p1, p2)) or EST
         for name, value, want in (("pressure_sensor_offset_p1", -15000.0, (4e5 + 15000.0, 6e5)),
@@ -161,6 +175,13 @@ def test_smc_controller_every_writable_parameter_takes_effect(ctx):
             checked.add(name)
         for name in ("pressure_sensor_offset_p1", "pressure_sensor_gain_p1"):
             assert not node.set_parameters([Parameter(name, value=1e9)])[0].successful  # outside +-1e7 Pa / 0.1..10
+        # the LVDT nonlinearity: the estimator and the law see the position it is the reading of
+        node.estimator.update = lambda x, p1, p2: seen.append(x) or EST
+        set_ok(node, "position_sensor_centre", 0.05)
+        set_ok(node, "position_sensor_quadratic", -0.6)
+        node._cycle(0.09, 4e5, 6e5, (4, 0))
+        assert seen[-1] == SensorArtefacts(position_quadratic=-0.6, position_centre=0.05).true_position(0.09)
+        checked |= {"position_sensor_centre", "position_sensor_quadratic"}
         # refusals keep the old value: a gain the law refuses, a geometry that cannot be, an int for an int
         for name, bad, why in (("lambda1", 0.0, "unstable"), ("eps", 0.0, "eps"), ("rod_diameter", 0.05, "bore"),
                                ("observer_bandwidth", 5000.0, "observer_bandwidth"), ("switching_law", "foo", "unknown")):
@@ -193,6 +214,7 @@ def test_friction_estimator_every_writable_parameter_takes_effect(ctx):
             assert [node.core.update(x, 4e5, 6e5).velocity for x in xs] == [ref.update(x, 4e5, 6e5).velocity for x in xs]
             checked.add(name)
         for name in PARAMETER_NAMES:
+            clear_overlap(node, name)
             params = node.params_binding.built["model"]
             new = params.replace(**{name: plant_model_value(name, params)})
             set_ok(node, name, new[name])
@@ -233,12 +255,19 @@ def test_plant_sim_every_writable_parameter_takes_effect(ctx, tmp_path):
     try:
         # the true plant: every constant rebuilds the simulator; the state carries on
         for name in PARAMETER_NAMES:
+            clear_overlap(node, name)
             new = node.params.replace(**{name: plant_model_value(name, node.params)})
             if name == "valve_delay":
                 continue  # below, with its own behaviour
             set_ok(node, name, new[name])
             assert np.array_equal(node.sim.P, new.to_array()), name
             checked.add(name)
+        assert node.sim.state.shape == (11,)  # hoses and a compliant load: the structural layout
+        assert node._measure()[1:3] == (node.sim.state[7], node.sim.state[8])  # the sensors at the valve ports
+        # back to the 7-state layout (the structural one takes several substeps a step, carried from step to
+        # step: a fresh simulator, as the twins below, starts at the full step, as the 7-state plant runs)
+        set_ok(node, "line_resistance", 0.0)
+        set_ok(node, "load_mass", 0.0)
         # ... and the next steps are those of a fresh simulator with the new plant from the same state
         set_ok(node, "supply_pressure", 1.0e6)
         twin = PlantSimulator(node.params, state=node.sim.state.copy(), n_sub=node.sim.n_sub, t0=node.sim.t)
@@ -280,10 +309,10 @@ def test_plant_sim_every_writable_parameter_takes_effect(ctx, tmp_path):
                             ("pressure_sensor_offset_p2", 2000.0), ("pressure_sensor_gain_p2", 1.02)):
             set_ok(node, name, value)
             checked.add(name)
-        y = node.sim.state
+        p1, p2 = node.sim.sensor_pressures()
         meas = node._measure()
-        assert meas[1] == pytest.approx(0.96 * y[4] - 15000.0, rel=1e-12)
-        assert meas[2] == pytest.approx(1.02 * y[5] + 2000.0, rel=1e-12)
+        assert meas[1] == pytest.approx(0.96 * p1 - 15000.0, rel=1e-12)
+        assert meas[2] == pytest.approx(1.02 * p2 + 2000.0, rel=1e-12)
         for order in (1, 2):
             set_ok(node, "position_sensor_lag_order", order)
             set_ok(node, "position_sensor_lag", 0.004)
@@ -305,6 +334,13 @@ def test_plant_sim_every_writable_parameter_takes_effect(ctx, tmp_path):
         for name, neutral in (("position_sensor_lag", 0.0), ("pressure_sensor_offset_p1", 0.0), ("pressure_sensor_gain_p1", 1.0),
                               ("pressure_sensor_offset_p2", 0.0), ("pressure_sensor_gain_p2", 1.0)):
             set_ok(node, name, neutral)
+        # the LVDT nonlinearity: x + q (x - centre)^2
+        set_ok(node, "position_sensor_centre", 0.05)
+        set_ok(node, "position_sensor_quadratic", -0.6)
+        y = node.sim.state
+        assert node._measure()[0] == y[2] - 0.6 * (y[2] - 0.05) ** 2
+        checked |= {"position_sensor_centre", "position_sensor_quadratic"}
+        set_ok(node, "position_sensor_quadratic", 0.0)
         assert node._measure()[1] == node.sim.state[4]  # all neutral: the true pressure again
         # supply decimation and /clock period
         set_ok(node, "supply_rate", 250.0)  # every 4th sample
