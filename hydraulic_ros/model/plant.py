@@ -434,9 +434,14 @@ def reference_jacobian(t, y, u, P, J):
     """The Jacobian of :func:`plant_jacobian` without the structural effects' terms: exact for a
     plant whose :func:`plant_layout` is the structured 7-state one (the integrator's fast path)."""
     n = y.shape[0]
-    for i in range(n):
-        for j in range(n):
-            J[i, j] = 0.0
+    if n == N_STATE:  # fixed-size: unrolled
+        for i in range(N_STATE):
+            for j in range(N_STATE):
+                J[i, j] = 0.0
+    else:
+        for i in range(n):
+            for j in range(n):
+                J[i, j] = 0.0
     tau = P[IDX_TAU]
     taud = P[IDX_TAUD]
     xv = y[XV]
