@@ -22,7 +22,7 @@ from numba import njit, prange
 from ..control.estimators import FE_F, FE_V, FE_Z, N_FE, estimator_config
 from ..control.references import REF_START, reference_eval
 from ..control.sample_correction import control_step, corrects_samples
-from ..control.sliding_mode import CO_B, CO_F_HAT, CO_S, CO_U, CO_U_LIN, CO_U_ROB, N_CO
+from ..control.sliding_mode import CO_B, CO_F_HAT, CO_S, CO_U_LIN, CO_U_ROB, N_CO
 from ..model.parameters import IDX_VDELAY
 from ..model.plant import (
     N_STATE, VL, VP, XL, XP, XV, plant_layout, pressure_sensor_slots, rest_state, state_in_layout, structural_states,

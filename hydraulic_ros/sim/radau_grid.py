@@ -181,6 +181,8 @@ def main(argv=None) -> int:
                     "instead of the sigma1 grid")
     args = ap.parse_args(argv)
     cases = tuple(STRUCTURAL_CASES) if args.structural else GRID_SIGMA1
+    if args.structural and not (args.write or args.references):
+        ap.error("--structural needs --write DIR or --references DIR (its cases are closed loop only)")
     if args.write:
         write_closed_loop_references(args.write, progress=lambda m: print(m, file=sys.stderr, flush=True), cases=cases)
     refs = args.write or args.references
