@@ -164,11 +164,11 @@ PARAMS = ParamTable(
           "far from the sensor sample; otherwise hold setpoint with derivatives 0", "s", low=0.0, high=10.0),
     Param("diagnostics_decimation", int, 1, "publish the diagnostics on every N-th cycle", low=1, high=100000),
     plant_model_params("model"),
-    # the pressure part of the sensor chain, undone on every sample before the estimator and the law
-    # (hydraulic-diagnose --write-params writes these names); the LVDT lag is not compensated, so the
-    # controller does not declare position_sensor_lag (a parameter it would accept and ignore)
+    # the sensor chain's pressure part and LVDT nonlinearity, undone on every sample before the estimator
+    # and the law (hydraulic-diagnose --write-params writes these names); the LVDT lag is not compensated,
+    # so the controller does not declare position_sensor_lag (a parameter it would accept and ignore)
     sensor_params(("pressure_sensor_offset_p1", "pressure_sensor_offset_p2", "pressure_sensor_gain_p1",
-                   "pressure_sensor_gain_p2")),
+                   "pressure_sensor_gain_p2", "position_sensor_quadratic", "position_sensor_centre")),
 )
 def _uncompensated() -> dict:
     """The model's plant parameters of the effects the law cannot compensate (each effect module says
@@ -185,7 +185,7 @@ shared with the other nodes) and logged once as not compensated."""
 
 
 def _pressure_correction(v):
-    """The pressure sensors' offset and gain to undo (None when neutral: samples pass untouched)."""
+    """The sensor artefacts to undo: pressure offset and gain, LVDT nonlinearity (None when neutral)."""
     a = build_sensor_artefacts(v)
     return None if a.is_neutral() else a
 
@@ -245,6 +245,7 @@ class SmcController(RawSensorInput, Node):
         self.estimator = FrictionEstimatorCore(self.params, self.period)
         self.estimator.set_config(b.built["estimator"])
         self.sensor = b.built["sensor"]
+        self.core.set_sensor_artefacts(self.sensor)
         self._note_uncompensated(self.params)
 
         self.pub_cmd = self.create_publisher(Float64, topics.VALVE_COMMAND,
@@ -296,6 +297,7 @@ class SmcController(RawSensorInput, Node):
     def _apply(self, changes, built) -> None:
         if "sensor" in built:
             self.sensor = built["sensor"]
+            self.core.set_sensor_artefacts(self.sensor)
         if "model" in built:
             self._note_uncompensated(built["model"])
             self.params = built["model"]
@@ -459,11 +461,11 @@ class SmcController(RawSensorInput, Node):
         if self.setpoint is None:
             self.setpoint = float(x_p)  # hold where the piston is
             self.get_logger().info(f"no setpoint yet: holding x_p = {x_p:.4f} m")
-        if self.sensor is not None:  # pressure sensor offset and gain undone (None: neutral)
-            p1, p2 = self.sensor.true_pressure(p1, "p1"), self.sensor.true_pressure(p2, "p2")
+        # known sensor artefacts undone, chamber pressures from the port ones behind hoses (neutral: as measured)
+        x_p, p1, p2, pv1, pv2 = self.core.correct_sample(x_p, p1, p2)
         est = self.estimator.update(x_p, p1, p2)
         ref = self.reference(key[0] + key[1] * 1e-9)
-        out = self.core.compute(x_p, p1, p2, est, ref)
+        out = self.core.compute(x_p, p1, p2, est, ref, valve_pressures=(pv1, pv2))
         late = False if self.sim_time else self._overrun(key)
         u = float(out.u) if math.isfinite(out.u) and not late else 0.0
         self.pub_cmd.publish(self._t_cmd.pack(u))
