@@ -210,17 +210,20 @@ def run_sweep(set_name: str = "catalogue", seeds: int = 5, first_seed: int = 10,
         for _, i, seed, outcome, err, effect, statement in pool.map(_sweep_case, jobs):
             c = cases[i]
             runs.append({"effect": c.effect, "size": c.size, "seed": seed, "outcome": outcome, "error": err,
-                         "verdict": effect, "statement": statement})
+                         "verdict": effect, "statement": statement, "expected": c.expected})
             log(f"sweep {set_name}: {len(runs)}/{len(jobs)} {c.effect} {c.size} seed {seed}: {outcome}"
                 + (f" (error {err:.3g})" if err is not None else f" ({effect})"))
     counts = {k: sum(r["outcome"] == k for r in runs) for k in ("right", "ambiguous", "unexplained", "none", "wrong")}
+    counts["as_expected"] = sum(r["outcome"] == r["expected"] for r in runs)
     errs = [r["error"] for r in runs if r["outcome"] == "right" and not isinstance(r["size"], dict)]  # relative only
     per_case = {}
     for r in runs:
         key = f"{r['effect']} {r['size']}"
-        d = per_case.setdefault(key, {"right": 0, "runs": 0, "worst_error": 0.0})
+        d = per_case.setdefault(key, {"right": 0, "as_expected": 0, "expected": r["expected"], "runs": 0,
+                                      "worst_error": 0.0})
         d["runs"] += 1
         d["right"] += r["outcome"] == "right"
+        d["as_expected"] += r["outcome"] == r["expected"]
         if r["error"] is not None:
             d["worst_error"] = max(d["worst_error"], r["error"])
     return {"set": set_name, "cases": len(cases), "seeds": seeds, "sensors": sensors, "runs": len(runs), **counts,

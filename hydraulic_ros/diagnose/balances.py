@@ -32,9 +32,9 @@ from scipy.ndimage import binary_dilation
 from scipy.signal import savgol_coeffs, savgol_filter
 
 from ..model.friction import stribeck_g
-from ..model.parameters import (IDX_A0, IDX_A1F, IDX_AREA1, IDX_AREA2, IDX_G, IDX_KSPRING, IDX_M, IDX_S0, IDX_S1,
-                                IDX_VS, IDX_XSPRING)
-from ..model.plant import (chamber_volumes, effective_bulk_modulus, friction_scale, leak_flow, valve_flows,
+from ..model.parameters import (IDX_A1F, IDX_AREA1, IDX_AREA2, IDX_G, IDX_KSPRING, IDX_LINE_R, IDX_LINE_V, IDX_LOAD_F,
+                                IDX_LOAD_M, IDX_LOAD_Z, IDX_M, IDX_S0, IDX_S1, IDX_VS, IDX_XSPRING)
+from ..model.plant import (chamber_volumes, coulomb_level, effective_bulk_modulus, friction_scale, leak_flow, valve_flows,
                            viscous_coefficient)
 
 VELOCITY_WINDOW = 31  # samples of the Savitzky-Golay velocity
@@ -108,6 +108,20 @@ def valve_prediction(params, u, x_v0: float, dt: float) -> np.ndarray:
 # ----------------------------------------------------------------------------- hydraulics
 
 @njit(cache=True)
+def port_flows(xv, p1, p2, P, t):
+    """:func:`~hydraulic_ros.model.plant.valve_flows` of chambers behind hoses (``line_resistance`` R):
+    the orifices see the port pressures ``p1 + R q1``, ``p2 - R q2`` (the hose quasi-static: its own
+    volume's lag, a few ms, is not resolved by 1 kHz samples), found by fixed-point iteration (the
+    contraction factor ``R dq/dp`` is about 0.01 at the thesis' sizes); R = 0: the chambers' flows."""
+    q1, q2, a, b, dq1dp1, dq2dp2 = valve_flows(xv, p1, p2, P, t)
+    r = P[IDX_LINE_R]
+    if r > 0.0:
+        for _ in range(3):
+            q1, q2, a, b, dq1dp1, dq2dp2 = valve_flows(xv, p1 + r * q1, p2 - r * q2, P, t)
+    return q1, q2, a, b, dq1dp1, dq2dp2
+
+
+@njit(cache=True)
 def _chamber_rates(P, xv, x, v, p1, p2, t):
     """(p1', p2') and their 2x2 Jacobian with respect to (p1, p2)."""
     q1, q2, _, _, dq1dp1, dq2dp2 = valve_flows(xv, p1, p2, P, t)
@@ -170,6 +184,149 @@ def hydraulic_kernel(P, xv, x, t_start, dt, starts, length, n_sub, p0, out, sens
                 s11, s12, s21, s22 = n11, n12, n21, n22
 
 
+@njit(cache=True)
+def _line_rates(P, xv, x, v, p1, p2, pp1, pp2, t):
+    """Chamber pressure rates behind the hoses: the hose flows ``(pp1 - p1)/R`` into chamber 1 and
+    ``(p2 - pp2)/R`` out of chamber 2 in place of the valve's; and the rates' slopes d/dp1, d/dp2 with
+    the ports at their quasi-static balance (they follow the chambers within ``R V_h / beta``, a few
+    samples): the orifice's slope seen through the hose, ``q'/(1 - R q')`` (chamber 1) and
+    ``q'/(1 + R q')`` (chamber 2). With the ports held fixed instead, a start offset would seem to
+    die out at the hose's rate ``beta / (R V)`` (tens per second) while it persists."""
+    r = P[IDX_LINE_R]
+    v1, v2 = chamber_volumes(x, P)
+    ql, c = leak_flow(p1, p2, P, t)
+    be1, _ = effective_bulk_modulus(p1, P, t)
+    be2, _ = effective_bulk_modulus(p2, P, t)
+    _, _, _, _, dq1dp1, dq2dp2 = valve_flows(xv, pp1, pp2, P, t)
+    s1 = dq1dp1 / (1.0 - r * dq1dp1)
+    s2 = dq2dp2 / (1.0 + r * dq2dp2)
+    d1 = be1 / v1 * ((pp1 - p1) / r - P[IDX_AREA1] * v - ql)
+    d2 = be2 / v2 * (P[IDX_AREA2] * v - (p2 - pp2) / r + ql)
+    return d1, d2, be1 / v1 * (s1 - c), be1 / v1 * c, be2 / v2 * c, be2 / v2 * (-s2 - c)
+
+
+LINE_STEP = 0.4  # the chambers' effective hose rate times a substep stays below this (explicit midpoint)
+
+
+@njit(cache=True)
+def _ramp_fraction(u):
+    """How far a first-order lag of rate k has followed a ramp after a time T, as a fraction of the
+    ramp (u = k T): ``1 - (1 - exp(-u)) / u`` (0 for a slow lag, 1 for a fast one)."""
+    if u < 1e-6:
+        return 0.5 * u
+    return 1.0 - (1.0 - np.exp(-u)) / u
+
+
+@njit(cache=True)
+def _lag_to_ramp(y0, target0, target1, u):
+    """A first-order lag's value after a time T (``u`` = rate times T) from ``y0``, its target moving
+    linearly from ``target0`` to ``target1``: ``target1 - (target1 - target0) (1 - e^-u) / u +
+    (y0 - target0) e^-u`` (exact)."""
+    e = np.exp(-u)
+    return target1 - (target1 - target0) * (1.0 - _ramp_fraction(u)) + (y0 - target0) * e
+
+
+@njit(cache=True)
+def _port_follow(P, xv, pp1, pp2, t, T):
+    """The ports' rates of relaxation [1/s] and how far each port follows a change of its chamber's
+    pressure within a time T [s]: the hose volume V_h charges at ``beta / V_h (1/R - q1')`` (port 1;
+    ``1/R + q2'`` port 2, with q' the orifice's slope at the port), towards the quasi-static share
+    ``1 / (1 - R q1')`` (``1 / (1 + R q2')``) of the chamber's change."""
+    r = P[IDX_LINE_R]
+    _, _, _, _, dq1, dq2 = valve_flows(xv, pp1, pp2, P, t)
+    be, _ = effective_bulk_modulus(0.5 * (pp1 + pp2), P, t)
+    k1 = be / P[IDX_LINE_V] * (1.0 / r - dq1)
+    k2 = be / P[IDX_LINE_V] * (1.0 / r + dq2)
+    return k1, k2, _ramp_fraction(k1 * T) / (1.0 - r * dq1), _ramp_fraction(k2 * T) / (1.0 + r * dq2)
+
+
+@njit(cache=True)
+def _line_substeps(P, xv, v1, v2, pp1, pp2, t, dt):
+    """Substeps per sample of :func:`hydraulic_line_kernel`: the chambers see the hose through the
+    coefficient ``(f - 1) / R`` (f: :func:`_port_follow`'s share over the half substep), from ``-1/R``
+    (the port held: stiff for a short hose) to the orifice's slope seen through the hose (the port
+    quasi-static: the valve's own stiffness); the rate ``beta / V`` times that coefficient times the
+    substep stays below :data:`LINE_STEP`."""
+    r = P[IDX_LINE_R]
+    be, _ = effective_bulk_modulus(max(pp1, pp2), P, t)
+    n = 1
+    for _ in range(2):
+        _, _, f1, f2 = _port_follow(P, xv, pp1, pp2, t, 0.5 * dt / n)
+        lam = be * max(abs(f1 - 1.0) / v1, abs(f2 - 1.0) / v2) / r
+        n = max(n, int(dt * lam / LINE_STEP) + 1)
+    return n
+
+
+@njit(cache=True, parallel=True)
+def hydraulic_line_kernel(P, xv, x, t_start, dt, starts, length, p0, pp0, out, sens):
+    """:func:`hydraulic_kernel` for chambers behind hoses (``line_resistance`` R, ``line_volume`` V_h):
+    the state adds the two port pressures. Each substep is a split: the chambers fill through the hoses
+    (midpoint rule), the ports moving with them at the midpoint by the share :func:`_port_follow` gives
+    (a port held fixed there would cut the chambers' net flow by half the step's hose rate, a 10 %
+    error at 1 kHz and these sizes; a port that follows fully makes the chambers see the orifice through
+    the hose, ``q'/(1 - R q')``); then the ports relax exactly (exponential) towards their quasi-static
+    values (:func:`port_flows`: the orifice passes what the hose passes) at the new chamber pressures.
+    Substeps: :func:`_line_substeps`. ``p0``: the chambers' start pressures, ``pp0``: the ports' (the
+    sensors read the ports, so a window starts from what they read). ``out`` is what the sensors read:
+    the ports. ``sens`` is the chambers' sensitivity to their start pressures (for the start
+    correction)."""
+    r = P[IDX_LINE_R]
+    for w in prange(starts.shape[0]):
+        s = starts[w]
+        p1 = p0[w, 0]
+        p2 = p0[w, 1]
+        pp1 = pp0[w, 0]
+        pp2 = pp0[w, 1]
+        s11, s12, s21, s22 = 1.0, 0.0, 0.0, 1.0
+        q1, q2, _, _, _, _ = port_flows(xv[s], p1, p2, P, t_start + s * dt)
+        tq1 = p1 + r * q1  # the ports' quasi-static values at the present chamber pressures and spool
+        tq2 = p2 - r * q2
+        for i in range(length):
+            k = s + i
+            out[w, i, 0] = pp1
+            out[w, i, 1] = pp2
+            sens[w, i, 0, 0] = s11
+            sens[w, i, 0, 1] = s12
+            sens[w, i, 1, 0] = s21
+            sens[w, i, 1, 1] = s22
+            if i == length - 1:
+                break
+            v = (x[k + 1] - x[k]) / dt
+            v1, v2 = chamber_volumes(min(x[k], x[k + 1]), P)
+            n_sub = _line_substeps(P, xv[k], v1, v2, pp1, pp2, t_start + k * dt, dt)
+            h = dt / n_sub
+            for j in range(n_sub):
+                f0 = j / n_sub
+                t = t_start + (k + f0) * dt
+                xa = x[k] + f0 * (x[k + 1] - x[k])
+                xva = xv[k] + f0 * (xv[k + 1] - xv[k])
+                xvm = xv[k] + (f0 + 0.5 / n_sub) * (xv[k + 1] - xv[k])
+                xve = xv[k] + (f0 + 1.0 / n_sub) * (xv[k + 1] - xv[k])
+                k1, k2, _, _ = _port_follow(P, xva, pp1, pp2, t, 0.5 * h)
+                d1, d2, a11, a12, a21, a22 = _line_rates(P, xva, xa, v, p1, p2, pp1, pp2, t)
+                pm1 = p1 + 0.5 * h * d1
+                pm2 = p2 + 0.5 * h * d2
+                q1, q2, _, _, _, _ = port_flows(xvm, pm1, pm2, P, t + 0.5 * h)
+                mp1 = _lag_to_ramp(pp1, tq1, pm1 + r * q1, 0.5 * h * k1)
+                mp2 = _lag_to_ramp(pp2, tq2, pm2 - r * q2, 0.5 * h * k2)
+                d1, d2, a11, a12, a21, a22 = _line_rates(P, xvm, xa + 0.5 * h * v, v, pm1, pm2, mp1, mp2,
+                                                         t + 0.5 * h)
+                p1 += h * d1
+                p2 += h * d2
+                n11 = s11 + h * (a11 * s11 + a12 * s21)
+                n12 = s12 + h * (a11 * s12 + a12 * s22)
+                n21 = s21 + h * (a21 * s11 + a22 * s21)
+                n22 = s22 + h * (a21 * s12 + a22 * s22)
+                s11, s12, s21, s22 = n11, n12, n21, n22
+                # the ports follow their quasi-static values, which moved from tq to the new ones
+                q1, q2, _, _, _, _ = port_flows(xve, p1, p2, P, t + h)
+                e1 = p1 + r * q1
+                e2 = p2 - r * q2
+                pp1 = _lag_to_ramp(pp1, tq1, e1, h * k1)
+                pp2 = _lag_to_ramp(pp2, tq2, e2, h * k2)
+                tq1, tq2 = e1, e2
+
+
 @njit(cache=True, parallel=True)
 def window_residuals(meas, out, sens, gain, offset, noise, prior, res):
     """Measured minus predicted pressures per window, each window's initial (true) pressures
@@ -178,12 +335,12 @@ def window_residuals(meas, out, sens, gain, offset, noise, prior, res):
     equations are formed, as the chi-square statistics whiten them (with ordinary least squares
     under correlated noise the start correction would leave structure that a candidate could take
     up). ``noise[c] = (rho, theta, marginal, innovation)``: the channel's ARMA(1,1) innovations
-    filter (:meth:`.noise.ChannelNoise.arma`; rho 0: white, innovation = marginal); ``prior[c]``: the
-    inverse variance [1/Pa^2] of the start estimate of channel c. ``res`` (nw, L, 2) is written."""
+    filter (:meth:`.noise.ChannelNoise.arma`; rho 0: white, innovation = marginal); ``prior[w, c]``: the
+    inverse variance [1/Pa^2] of window w's start estimate of channel c. ``res`` (nw, L, 2) is written."""
     nw, L = out.shape[0], out.shape[1]
     for w in prange(nw):
-        a11 = prior[0]
-        a22 = prior[1]
+        a11 = prior[w, 0]
+        a22 = prior[w, 1]
         a12 = 0.0
         b1 = 0.0
         b2 = 0.0
@@ -237,7 +394,8 @@ def _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac,
     sz = 1.0
     for k in range(k0, k1):
         sc, _ = friction_scale(x[k], v[k], t_start + k * dt, P)
-        g = stribeck_g(v[k], P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
+        a0, _ = coulomb_level(p1[k], p2[k], P)
+        g = stribeck_g(v[k], a0 * sc, P[IDX_A1F] * sc, P[IDX_VS])
         av = speed[k]
         zd = v[k] - s0 * av * z / g
         ff = s0 * z + s1 * zd + viscous_coefficient(v[k], P, t_start + k * dt) * v[k]
@@ -256,6 +414,112 @@ def _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac,
             sz = sz * e
 
 
+@njit(cache=True)
+def chambers_from_ports(P, x_v, pp1, pp2, out1, out2):
+    """Chamber pressures [Pa] behind the hoses from the measured port pressures and spool, sample by
+    sample: ``pp1 - R q1``, ``pp2 + R q2`` with :func:`port_flows`'s flows (the force balance reads the
+    chambers)."""
+    r = P[IDX_LINE_R]
+    for k in range(pp1.shape[0]):
+        q1, q2, _, _, _, _ = valve_flows(x_v[k], pp1[k], pp2[k], P, 0.0)
+        out1[k] = pp1[k] - r * q1
+        out2[k] = pp2[k] + r * q2
+
+
+@njit(cache=True)
+def chambers_behind_hoses(P, x, v, pp1, pp2, t_start, dt, c0, out1, out2):
+    """Chamber pressures [Pa] behind the hoses from the measured port pressures, sample by sample: each
+    chamber fills through its hose, ``p1' = beta/V1 ((pp1 - p1)/R - A1 v - q_leak)`` and
+    ``p2' = beta/V2 (A2 v - (p2 - pp2)/R + q_leak)``, a stable lag of ``R V / beta`` (tens of ms)
+    behind the port, integrated exactly over each sample (the port at the sample's midpoint). It needs
+    no valve model, and it keeps the chambers' lag during a valve step, which the quasi-static drop
+    (:func:`chambers_from_ports`) does not. ``x``, ``v``: piston position [m] and velocity [m/s];
+    ``c0``: the chambers at the first sample; a port sample that is not finite (a spike left out)
+    holds the previous one."""
+    r = P[IDX_LINE_R]
+    p1 = c0[0]
+    p2 = c0[1]
+    d1 = pp1[0]
+    d2 = pp2[0]
+    n = x.shape[0]
+    for k in range(n):
+        out1[k] = p1
+        out2[k] = p2
+        if k == n - 1:
+            break
+        t = t_start + k * dt
+        if np.isfinite(pp1[k]) and np.isfinite(pp1[k + 1]):
+            d1 = 0.5 * (pp1[k] + pp1[k + 1])
+        if np.isfinite(pp2[k]) and np.isfinite(pp2[k + 1]):
+            d2 = 0.5 * (pp2[k] + pp2[k + 1])
+        v1, v2 = chamber_volumes(x[k], P)
+        be1, _ = effective_bulk_modulus(p1, P, t)
+        be2, _ = effective_bulk_modulus(p2, P, t)
+        ql, _ = leak_flow(p1, p2, P, t)
+        vk = 0.5 * (v[k] + v[k + 1])
+        g1 = d1 - r * (P[IDX_AREA1] * vk + ql)
+        g2 = d2 + r * (P[IDX_AREA2] * vk + ql)
+        p1 = g1 + (p1 - g1) * np.exp(-dt * be1 / (v1 * r))
+        p2 = g2 + (p2 - g2) * np.exp(-dt * be2 / (v2 * r))
+
+
+def load_coupling_force(P, x, v, a, dt: float) -> np.ndarray:
+    """What a load on a compliant coupling adds to a rigid model's force-balance residual, per sample
+    [N]: ``m_L (a_L - a)``. The rigid model's residual is ``p1 A1 - p2 A2 - m g - m a - F_f``; the
+    true piston carries ``m - m_L`` and feels the coupling force ``F_c = m_L (a_L + g)``, so the
+    residual is ``m_L (a_L - a_p)`` (with ``a`` the model's piston acceleration standing for
+    ``a_p``). The load is driven by the piston's position: ``x_L'' = w^2 (x - x_L) + 2 zeta w (v -
+    v_L) - g`` integrated exactly for inputs linear over each sample (first-order hold) from its
+    sagged rest at the first sample. A piston acceleration sampled at 1 kHz would not do: stick-slip
+    puts content above the Nyquist frequency into it, and the coupling's resonance (gain
+    ``1/(2 zeta)``, over 100 for light damping) amplifies any error there; the position carries the
+    few tens of hertz that drive the load. ``x``, ``v``, ``a``: piston position [m], velocity [m/s],
+    acceleration [m/s^2] per sample."""
+    from scipy.linalg import expm
+
+    m_l = P[IDX_LOAD_M]
+    if m_l <= 0.0:
+        return np.zeros_like(x)
+    w = 2.0 * np.pi * P[IDX_LOAD_F]
+    c = 2.0 * P[IDX_LOAD_Z] * w
+    A = np.array([[0.0, 1.0], [-w * w, -c]])
+    B = np.array([[0.0, 0.0, 0.0], [w * w, c, -1.0]])  # inputs (x, v, g)
+    M = np.zeros((8, 8))
+    M[:2, :2] = A * dt
+    M[:2, 2:5] = B * dt
+    M[2:5, 5:8] = np.eye(3)
+    F = expm(M)
+    phi, g1, g2 = F[:2, :2], F[:2, 2:5], F[:2, 5:8]
+    u = np.stack([x, v, np.full_like(x, P[IDX_G])], axis=1)
+    xl = _first_order_hold(np.ascontiguousarray(phi), np.ascontiguousarray(g1 - g2), np.ascontiguousarray(g2),
+                           np.ascontiguousarray(u), np.array([x[0] - P[IDX_G] / (w * w), v[0]]))
+    a_l = w * w * (x - xl[:, 0]) + c * (v - xl[:, 1]) - P[IDX_G]
+    return m_l * (a_l - a)
+
+
+@njit(cache=True)
+def _first_order_hold(phi, g0, g1, u, s0):
+    """States of ``s' = A s + B u`` at the samples, ``u`` linear over each sample: ``s[k+1] = phi s[k]
+    + g0 u[k] + g1 u[k+1]`` (the discrete matrices from the block matrix exponential)."""
+    n = u.shape[0]
+    out = np.empty((n, 2))
+    s1 = s0[0]
+    s2 = s0[1]
+    for k in range(n):
+        out[k, 0] = s1
+        out[k, 1] = s2
+        if k == n - 1:
+            break
+        n1 = phi[0, 0] * s1 + phi[0, 1] * s2
+        n2 = phi[1, 0] * s1 + phi[1, 1] * s2
+        for j in range(u.shape[1]):
+            n1 += g0[0, j] * u[k, j] + g1[0, j] * u[k + 1, j]
+            n2 += g0[1, j] * u[k, j] + g1[1, j] * u[k + 1, j]
+        s1 = n1
+        s2 = n2
+    return out
+
+
 @njit(cache=True, parallel=True)
 def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_iter, res, zs):
     """Force-balance residual [N] on the segments [seg_start[s], seg_stop[s]), each segment's initial
@@ -266,7 +530,8 @@ def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_
     for s in prange(n_seg):
         k0, k1 = seg_start[s], seg_stop[s]
         sc, _ = friction_scale(x[k0], v[k0], t_start + k0 * dt, P)
-        g = stribeck_g(v[k0], P[IDX_A0] * sc, P[IDX_A1F] * sc, P[IDX_VS])
+        a0, _ = coulomb_level(p1[k0], p2[k0], P)
+        g = stribeck_g(v[k0], a0 * sc, P[IDX_A1F] * sc, P[IDX_VS])
         f = (p1[k0] * P[IDX_AREA1] - p2[k0] * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
              - P[IDX_KSPRING] * (x[k0] - P[IDX_XSPRING]) - (P[IDX_S1] + viscous_coefficient(v[k0], P, t_start + k0 * dt)) * v[k0])
         zmax = g / P[IDX_S0]

@@ -35,6 +35,7 @@ def fill_candidate(ev: Evaluator, c: Candidate, r, ho: dict, base: dict) -> None
     c.ci95 = {p.name: [float(a), float(b)] for p, (a, b) in r.ci95.items() if p in own}
     c.recalibrated = {p.name: float(v) for p, v in r.values.items() if p not in model}
     c.heldout_chi2_gain = float(base["chi2"] - ho["chi2"])
+    c.channel_gains = {ch: float(base["stats"][ch]["chi2"] - ho["stats"][ch]["chi2"]) for ch in CHANNELS}
     c.effect_size = ev.effect_size(ho, base, periodic=c.definition.periodic)
     c.heldout = {ch: public_stats(ho["stats"][ch]) for ch in CHANNELS}
     c.fit = ev.nrmse(ho["res"], r.params)

@@ -343,9 +343,10 @@ class Evaluator:
             self.evaluations += r.nfev
             return self.recalibrate_rest([e for e, _ in prev] + [effect], r)
         seeds = effect.guess(self, variant) if effect.guess is not None else None
-        if seeds is None:
+        if seeds is None:  # the main parameter's grid, the others from where the model has them
+            rest = tuple(current_value(params, art, p, self.base_mass) for p in variant.params[1:])
             main = variant.params[0]
-            seeds = [(g,) for g in main.grid] or [(current_value(params, art, main, self.base_mass),)]
+            seeds = [(g, *rest) for g in main.grid] or [(current_value(params, art, main, self.base_mass), *rest)]
         proj = self.projection(subs)
         if len(seeds) > SEEDS_REFINED:
             costs = []
@@ -371,7 +372,8 @@ class Evaluator:
             return best
         # joint refinement with the calibration (the linearised calibration is crude when a parameter
         # must move far, e.g. beta beside entrained air)
-        vals = ([best.values.get(p, current_value(params, art, p, self.base_mass)) for p in cal_free + prev_free]
+        # the calibration as the profiled fit left the model (a coupled effect parameter moved it there)
+        vals = ([current_value(best.params, best.art, p, self.base_mass) for p in cal_free + prev_free]
                 + [best.values[p] for p in variant.params])
         r = fit(self.model, params, art, joint, subs, start=vals, max_iter=FIT_ITERATIONS, base_mass=self.base_mass)
         self.evaluations += r.nfev

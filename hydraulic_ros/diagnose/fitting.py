@@ -34,6 +34,9 @@ class Param:
     grid: tuple = ()  # start values tried before the local fit
     neutral: float = 0.0  # the value at which the effect is absent
     prior: tuple = ()  # (centre, sd of log(value/centre)): a weak pull towards a nominal value
+    couple: tuple = ()  # (plant NAME, factor): while NAME itself is not fitted, it moves by -factor times this
+    # parameter's change (an effect that would shift a calibrated level, e.g. seal friction growing with the
+    # pressures, keeps the level at the typical pressures where it was calibrated)
 
 
 def with_values(params, changes: dict):
@@ -54,8 +57,12 @@ def with_values(params, changes: dict):
 def apply_values(params, art: SensorArtefacts, values: dict, base_mass: float):
     """(PlantParameters, SensorArtefacts) with ``values`` ({Param: value}) set."""
     plant, arts = {}, {}
+    fitted = {prm.target for prm in values}
     for prm, v in values.items():
         kind, _, key = prm.target.partition(":")
+        if prm.couple and f"plant:{prm.couple[0]}" not in fitted:
+            name, factor = prm.couple
+            plant[name] = params[name] - factor * (float(v) - params[key])
         if kind == "plant":
             plant[key] = float(v)
         elif kind == "art":

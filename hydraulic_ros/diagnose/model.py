@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
 
-from .balances import (Kinematics, burst_mask, force_kernel, hydraulic_kernel, segment_bounds, segments,
-                       valve_prediction, window_residuals)
-from .channels import CHANNELS, SUBSYSTEM_CHANNELS  # noqa: F401 - re-exported for the effect modules
+from .balances import (Kinematics, burst_mask, chambers_behind_hoses, chambers_from_ports, force_kernel, hydraulic_kernel,
+                       hydraulic_line_kernel, load_coupling_force, segment_bounds, segments, valve_prediction,
+                       window_residuals)
+from .channels import CHANNELS
 from .noise import ChannelNoise, white_noise_std
 from .sensors import SensorArtefacts, find_mains_hum, position_from_lagged
 
@@ -140,13 +141,16 @@ class BalanceModel:
         return np.asarray(starts)[:, None] + np.arange(self.window)[None, :]
 
     def kinematics(self, art: SensorArtefacts) -> Kinematics:
-        key = (art.position_lag, art.position_lag_order)
+        """The piston's kinematics under the sensor artefacts ``art``: the LVDT's nonlinearity undone
+        on the samples (its exact inverse), then its lag (cached per artefact set)."""
+        key = (art.position_lag, art.position_lag_order, art.position_quadratic, art.position_centre)
         k = self._kin.get(key)
         if k is None:
             if len(self._kin) > 16:
                 self._kin.clear()
-            x = position_from_lagged(self.x_p, self.dt, art.position_lag, art.position_lag_order)
-            k = self._kin[key] = Kinematics(self.x_p, self.dt, self.position_noise, art.position_lag,
+            y = self.x_p if art.position_quadratic == 0.0 else np.asarray(art.true_position(self.x_p), float)
+            x = position_from_lagged(y, self.dt, art.position_lag, art.position_lag_order)
+            k = self._kin[key] = Kinematics(y, self.dt, self.position_noise, art.position_lag,
                                             art.position_lag_order, x=x)
         return k
 
@@ -225,9 +229,19 @@ class BalanceModel:
         p0 = np.ascontiguousarray((mw["p0"] - off) / g)
         out = np.empty((nw, L, 2))
         sens = np.empty((nw, L, 2, 2))
-        hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
+        prior = np.broadcast_to(self._start_prior(), (nw, 2))
+        if params["line_resistance"] > 0.0:  # chambers behind hoses, the sensors at the ports
+            c1, c2 = np.empty(len(starts)), np.empty(len(starts))  # a window starts from its chambers' pressures
+            chambers_from_ports(params.to_array(), np.ascontiguousarray(self.x_v[starts]),
+                                np.ascontiguousarray(p0[:, 0]), np.ascontiguousarray(p0[:, 1]), c1, c2)
+            ports = p0
+            p0 = np.ascontiguousarray(np.stack([c1, c2], axis=1))
+            hydraulic_line_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, p0, ports, out,
+                                  sens)
+        else:
+            hydraulic_kernel(params.to_array(), self.x_v, kin.x, 0.0, self.dt, mw["starts"], L, N_SUB, p0, out, sens)
         r = np.empty_like(out)
-        window_residuals(mw["meas"], out, sens, g, off, self._window_noise(), self._start_prior(), r)
+        window_residuals(mw["meas"], out, sens, g, off, self._window_noise(), np.ascontiguousarray(prior), r)
         return {"p1": r[:, :, 0], "p2": r[:, :, 1]}
 
     def _start_prior(self) -> np.ndarray:
@@ -320,13 +334,31 @@ class BalanceModel:
         other._meas_cache = {}
         return other
 
+    def _behind_hoses(self, P, art, kin, p1, p2):
+        """The chambers' pressures behind the hoses: the measured ports less the hose drop, the drop
+        from the smoothed ports (:func:`.balances.chambers_behind_hoses` lags the chambers behind the
+        ports by ``R V / beta``: fed the raw ports it would also low-pass their noise, and a force
+        balance judged against the raw pressures' noise would gain from that smoothing alone)."""
+        s1 = np.ascontiguousarray(art.true_pressure(self.p_smooth["p1"], "p1"))
+        s2 = np.ascontiguousarray(art.true_pressure(self.p_smooth["p2"], "p2"))
+        c1, c2 = np.empty(1), np.empty(1)
+        chambers_from_ports(P, self.x_v[:1], s1[:1], s2[:1], c1, c2)
+        q1, q2 = np.empty_like(s1), np.empty_like(s2)
+        chambers_behind_hoses(P, kin.xs, kin.vf, s1, s2, 0.0, self.dt, np.array([c1[0], c2[0]]), q1, q2)
+        return p1 - (s1 - q1), p2 - (s2 - q2)
+
     def _force(self, params, art, kin, a, b):
+        P = params.to_array()
         p1 = np.ascontiguousarray(art.true_pressure(self.p["p1"], "p1"))
         p2 = np.ascontiguousarray(art.true_pressure(self.p["p2"], "p2"))
+        if params["line_resistance"] > 0.0:  # the sensors read the ports: the chambers are behind the hoses
+            p1, p2 = self._behind_hoses(P, art, kin, p1, p2)
         res = np.full(self.n, np.nan)
         zs = np.empty(self.n)
         inside = (self.seg_start >= a) & (self.seg_stop <= b)
-        force_kernel(params.to_array(), kin.xs, kin.vf, kin.speed, kin.a, p1, p2, 0.0, self.dt,
+        force_kernel(P, kin.xs, kin.vf, kin.speed, kin.a, p1, p2, 0.0, self.dt,
                      np.ascontiguousarray(self.seg_start[inside]), np.ascontiguousarray(self.seg_stop[inside]),
                      Z_ITER, res, zs)
+        if params["load_mass"] > 0.0:  # a load on a compliant coupling, driven by the piston
+            res = res - load_coupling_force(P, kin.x, kin.vf, kin.a, self.dt)
         return res[a:b]

@@ -18,7 +18,9 @@ PARAMETER_TOLERANCE = 0.3  # relative error of the main parameter that counts as
 class ProofCase:
     """One concealed effect: ``effect`` at ``size`` (as its module's ``inject`` takes it), the
     reported main parameter ``parameter`` and its true value ``value`` (None: checked otherwise),
-    the loop (``smc`` or ``p``) and 60 Hz hum."""
+    the loop (``smc`` or ``p``) and 60 Hz hum. ``expected`` is the outcome the case proves: ``right``
+    (named, main parameter within tolerance), or ``unexplained`` for an effect the balances cannot
+    model in that recording but must not misname or miss (a mismatch reported, no effect named)."""
 
     effect: str
     size: object
@@ -26,6 +28,7 @@ class ProofCase:
     value: float | None
     controller: str = "smc"
     hum: bool = False
+    expected: str = "right"
 
 
 CATALOGUE = (
@@ -54,6 +57,16 @@ CATALOGUE = (
     ProofCase("supply_pressure_ripple", (1.5e5, 12.0), "amplitude", 1.5e5, "smc"),
     # a stiff spring whose baseline calibration runs to its bounds
     ProofCase("load_spring", (8000.0, 0.05), "stiffness", 8000.0, "p", True),
+    # rig structure the thesis model leaves out (the sizes of the shared structural recordings s03-s08)
+    ProofCase("pressure_line", (1.5e9, 6e-6), "resistance", 1.5e9, "p"),
+    ProofCase("pressure_dependent_friction", 5e-5, "coefficient", 5e-5, "smc"),
+    # a lightly damped load rings by up to 1.8 mm against a piston that stick-slips: the ring's force is
+    # taken up by the seal's bristle damping at 30 Hz, which a friction model fed 1 kHz positions cannot
+    # resolve (docs/design/structural_effects.md), so the tool must report a mismatch and name nothing
+    ProofCase("load_compliance", (0.35, 30.0, 0.004), "frequency_hz", 30.0, "p", expected="unexplained"),
+    ProofCase("valve_underlap", 0.35, "width", 0.35, "smc", True),
+    ProofCase("position_sensor_nonlinearity", (-0.6, 0.07), "quadratic", -0.6, "p"),
+    ProofCase("thermal_drift", (-0.08 / 30.0, -0.3 / 30.0, 1e-12 / 30.0), "alpha2_rate", -0.01, "smc"),
 )
 """Every effect at a moderate size (the sizes of the single-effect proofs)."""
 
@@ -68,7 +81,7 @@ EXTREME = (
     ProofCase("payload_mass", 6.0, "mass", 6.0, "smc"),
     ProofCase("friction_drift", -0.01, "rate", -0.01, "smc"),
 )
-"""The catalogue's other end (the README's first sweep outside the suite)."""
+"""The catalogue's other end (the first sweep outside the suite: docs/results/diagnosis.md, the generator's cases)."""
 
 SMALL = (
     ProofCase("valve_deadband", 0.1, "width", 0.1, "smc"),
@@ -86,7 +99,7 @@ SMALL = (
     ProofCase("supply_pressure_drop", 5e9, "supply_droop", 5e9, "smc"),
     ProofCase("entrained_air", 0.03, "air_fraction", 0.03, "p"),
 )
-"""Small sizes, near what the sensors can show (the README's second sweep)."""
+"""Small sizes, near what the sensors can show (the second sweep: docs/results/diagnosis.md, the generator's cases)."""
 
 SETS = {"catalogue": CATALOGUE, "extreme": EXTREME, "small": SMALL}
 MODEL_OFF = 0.1  # each of beta, Cv, alpha0, alpha2, sigma1 off by this share (random signs, seeded)

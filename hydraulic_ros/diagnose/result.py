@@ -90,6 +90,7 @@ class Candidate:
     structure: dict | None = _optional()
     recalibrated_chi2_gain: float | None = _optional()
     fold_gains: list = field(default_factory=list)  # held-out gain of each fold (validation span, fit span)
+    channel_gains: dict = field(default_factory=dict)  # the first fold's held-out gain per channel
     params_second_fold: dict = field(default_factory=dict)  # its parameters fitted on the validation span
     explains: bool = False
     why_not: str = ""

@@ -57,7 +57,7 @@ def channel_statistics(r, sigma: float, u=None, block_sigma: float | None = None
     sigma : float
         The channel's per-sample noise level (same unit): ``chi2`` is the sum of ``(r/sigma)^2``.
     u : array_like, optional
-        The command [V] on the same samples: ``xcorr_u`` is the largest |correlation| of the
+        The command [V] on the same samples: ``xcorr_u`` is the largest ``|correlation|`` of the
         residual's block means with the command's over lags 0..5 blocks.
     block_sigma : float, optional
         The noise level of one block mean (same unit). Default ``sigma / sqrt(BLOCK)`` (white noise);
@@ -85,7 +85,7 @@ def channel_statistics(r, sigma: float, u=None, block_sigma: float | None = None
 
 
 def max_xcorr(a, b, max_lag: int = 5) -> float:
-    """Largest |normalised cross-correlation| of ``b`` leading ``a`` by 0..``max_lag`` samples.
+    """Largest ``|normalised cross-correlation|`` of ``b`` leading ``a`` by 0..``max_lag`` samples.
 
     Parameters
     ----------

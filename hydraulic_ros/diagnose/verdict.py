@@ -20,7 +20,8 @@ Decision (thresholds: :mod:`.thresholds`):
    no significant candidate gains beyond what that recalibration does. The report shows the
    calibration.
 2. A candidate **explains** the mismatch when its gain is significant (``SIGNIFICANT_GAIN``, summed
-   over the two folds of the held-out evaluation, each fold's gain positive), it moves the held-out prediction by at least ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 %
+   over the two folds of the held-out evaluation, each fold's gain positive; an effect that names the
+   channels of its own signature, ``Effect.evidence_channels``, must gain there by itself), it moves the held-out prediction by at least ``MIN_EFFECT_SIZE`` block-noise levels (a 0.02 %
    sensor gain can be "significant" and still mean nothing), its main parameter is
    distinguishable from the neutral value (95 % interval), and what it leaves is noise at the
    sensors' level, uncorrelated with the command: every channel's block ratio at most
@@ -46,6 +47,19 @@ from .result import NamedEffect, Verdict
 from .thresholds import EXPLAINED_RATIO, MAX_INPUT_XCORR, MISMATCH_RATIO, MIN_EFFECT_SIZE, SIGNIFICANT_GAIN, TIE
 
 
+def has_own_signature(c) -> tuple[bool, str]:
+    """Whether candidate ``c`` gains in the channels that carry its effect's own signature
+    (``Effect.evidence_channels``; an effect without them always does): half of ``SIGNIFICANT_GAIN``
+    on the first fold, summed over those channels. Returns (bool, the reason when not)."""
+    own = getattr(c.definition, "evidence_channels", ())
+    if own and c.channel_gains:
+        g = sum(c.channel_gains.get(ch, 0.0) for ch in own)
+        if g < 0.5 * SIGNIFICANT_GAIN:
+            return False, (f"its own signature is not in the recording: held-out gain {g:.0f} in "
+                           f"{' and '.join(own)} (the gain is elsewhere)")
+    return True, ""
+
+
 def is_evidence(c) -> tuple[bool, str]:
     """Whether candidate ``c`` is evidence of an effect, whatever structure it leaves: a significant
     held-out gain (summed over both folds), a positive gain in each fold (the same physics in both
@@ -56,6 +70,9 @@ def is_evidence(c) -> tuple[bool, str]:
     if c.fold_gains and min(c.fold_gains) <= 0.0:
         return False, (f"the two halves disagree (held-out gain {c.fold_gains[0]:.0f} on the validation span, "
                        f"{c.fold_gains[1]:.0f} on the fit span): not the same physics in both")
+    ok, why = has_own_signature(c)
+    if not ok:
+        return ok, why
     if c.effect_size < MIN_EFFECT_SIZE:
         return False, (f"it changes the held-out prediction by {c.effect_size:.2f} block-noise levels only "
                        "(too small to matter)")
@@ -146,7 +163,7 @@ def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
     # evidence of a mismatch beyond noise and recalibration: structure the validation-span
     # recalibration leaves, or a significant candidate that also gains beyond that recalibration
     evidence = [c for c in significant if (c.recalibrated_chi2_gain if c.recalibrated_chi2_gain is not None
-                                           else -np.inf) >= SIGNIFICANT_GAIN]
+                                           else -np.inf) >= SIGNIFICANT_GAIN and has_own_signature(c)[0]]
     for c in ranked:
         c.explains, c.why_not = explains(c)
     if not flagged and not evidence and not any(c.explains for c in ranked):

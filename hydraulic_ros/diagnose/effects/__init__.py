@@ -11,9 +11,10 @@ from __future__ import annotations
 from importlib import import_module
 
 REGISTERED = ("valve_transport_delay", "pressure_sensor_offset", "pressure_sensor_gain", "sensor_lag",
-              "internal_leakage", "valve_null_bias", "valve_deadband", "valve_asymmetry", "supply_pressure_drop",
-              "supply_pressure_ripple", "entrained_air", "payload_mass", "load_spring", "friction_drift",
-              "position_dependent_friction", "direction_dependent_friction")
+              "position_sensor_nonlinearity", "internal_leakage", "valve_null_bias", "valve_deadband",
+              "valve_underlap", "valve_asymmetry", "supply_pressure_drop", "supply_pressure_ripple", "entrained_air",
+              "pressure_line", "payload_mass", "load_spring", "load_compliance", "friction_drift", "thermal_drift",
+              "position_dependent_friction", "direction_dependent_friction", "pressure_dependent_friction")
 SHIPPED = REGISTERED  # the catalogue a diagnosis tries by default (every registered effect is proven)
 ALL = REGISTERED
 

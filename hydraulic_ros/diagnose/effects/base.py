@@ -113,6 +113,11 @@ class Effect:
         The controller parameters that carry the compensation (declared by smc_controller).
     not_compensated : str
         Why the controller cannot compensate it (when ``compensation`` is empty).
+    evidence_channels : tuple of str
+        The channels that carry the effect's own signature: a candidate is evidence only when its
+        first-fold held-out gain summed over them is significant by itself (half of
+        :data:`~..thresholds.SIGNIFICANT_GAIN`, one fold), whatever it gains elsewhere (default: no
+        such channel).
     """
 
     name: str
@@ -132,6 +137,7 @@ class Effect:
     injection: Callable | None = None
     compensation: str = ""
     compensating_parameters: tuple = ()
+    evidence_channels: tuple = ()
     not_compensated: str = ""
 
     @property

@@ -2,12 +2,22 @@
 coupling with natural frequency ``frequency_hz`` [Hz] and damping ratio ``damping_ratio`` (plant
 extensions ``load_mass``, ``load_frequency``, ``load_damping_ratio``).
 
-Shows in the force balance after every breakaway and reversal: the load lags the piston through the
-coupling and rings, lightly damped, so the force the piston feels is ``m_L (a_p - HP(s) a_p)`` with
-``HP = s^2 / (s^2 + 2 zeta w s + w^2)``: a line at the coupling's frequency that decays over
-``1 / (zeta w)`` after each jolt. The frequency is seeded from a scan (:func:`_guess`). Look-alikes:
-a payload (a mass, no ring), a supply ripple (a line, but in the pressures and without jolts).
-Proven: shared recording s05 (0.35 kg at 30 Hz, damping 0.004)."""
+Shows in the force balance while the piston slides: the load lags the piston through the coupling
+and rings, lightly damped, so the rigid model's residual gains ``m_L (a_L - a_p)``, with the load
+driven by the piston's position (:func:`..balances.load_coupling_force`): a line at the coupling's
+frequency that decays over ``1 / (zeta w)`` after each jolt. The frequency is seeded from a scan
+(:func:`_guess`). Look-alikes: a payload (a mass, no ring), a supply ripple (a line, but in the
+pressures and without jolts).
+
+Limit (measured, not tuned away): while the piston sticks, the ring's force is taken up by the seal's
+bristle damping at the ring's frequency (on the generator's case 5.8 N at 30 Hz against 0.18 N of
+pressure force, with 5 um of piston motion), which a friction model fed the smoothed 1 kHz positions
+does not resolve; the balances then see a mismatch they cannot name, and the proof case expects
+``unexplained`` (:data:`..proofs.CATALOGUE`). Shared recording s05 (0.35 kg at 30 Hz, damping
+0.004) does not carry the ring at all: no line at 30 Hz in any channel (x_p peak over median 3.0
+against 4.9 on the clean s01) and its truth's own twin replay stays at 2.5 noise levels outside the
+bursts (below the 5 its README requires); the verdict ``none`` is right there, and no detection
+limit claims the effect is ruled out."""
 import numpy as np
 
 from ..fitting import Param
@@ -35,7 +45,7 @@ EFFECT = Effect(
     variants=(Variant("", (Param("load_mass", "plant:load_mass", "kg", 0.0, 100.0, 0.02),
                            Param("frequency_hz", "plant:load_frequency", "Hz", 2.0, 200.0, 0.5),
                            Param("damping_ratio", "plant:load_damping_ratio", "", 1e-4, 0.7, 0.002, log=True))),),
-    signature="a lightly damped ring at one frequency in the force balance after every breakaway and reversal",
+    signature="a lightly damped ring at one frequency in the force balance after every breakaway and reversal (while sliding)",
     separating_test=("tap the load (or step the valve) with the piston held: the ring's frequency and decay are "
                      "the coupling's; measure the load's own acceleration"),
     meaning="load on a compliant coupling: a lightly damped resonance",
