@@ -1,6 +1,7 @@
 # Two commands for a fresh machine with Python 3.11 and pip:
 #   make demo   - set up .venv, then run the thesis step and sine in closed loop
 #   make test   - set up .venv, then run the whole test suite
+#   make docs   - build the documentation site into docs/_build/html
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -8,7 +9,7 @@ STAMP := $(VENV)/.installed
 export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export MPLBACKEND := Agg
 
-.PHONY: demo test install bench clean
+.PHONY: demo test install bench docs clean
 
 install: $(STAMP)
 
@@ -30,5 +31,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/hydraulic-bench sim --json
 
+# the documentation site (warnings are errors): open docs/_build/html/index.html
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) .numba_cache build install log demo_output
+	rm -rf $(VENV) .numba_cache build install log demo_output docs/_build

@@ -14,8 +14,8 @@
     stroke: 0.1524               # m, table 2.1 (L)
     mass: 0.5                    # kg, piston and rod, table 2.1
     gravity: 9.81                # m/s^2
-    dead_volume_1: 2.0e-5        # m^3, cap-side hoses and ports; assumed (not in the thesis), design page
-    dead_volume_2: 2.0e-5        # m^3, rod-side hoses and ports; assumed (not in the thesis), design page
+    dead_volume_1: 2.0e-5        # m^3, cap-side hoses and ports; assumed (not in the thesis), docs/design/plant_model.md
+    dead_volume_2: 2.0e-5        # m^3, rod-side hoses and ports; assumed (not in the thesis), docs/design/plant_model.md
     # --- fluid and valve (thesis chapter III) ---
     beta: 1.816e+6               # Pa, effective bulk modulus identified in thesis 3.5 (soft hoses, air)
     Cv: 2.863e-9                 # m^3/(s V sqrt(Pa)), thesis 3.5 (unit printed there as m^2/..., erratum)
@@ -24,7 +24,7 @@
     tau: 5.6e-4                  # s, valve time constant, thesis 3.2.1 (eq. 3.2)
     tau_d: 5.0e-4                # s, valve delay as a Pade lag, thesis 3.2.1 (eq. 3.5-3.6)
     u_max: 10.0                  # V, valve input range, thesis table 2.2
-    dP0: 1.0e+3                  # Pa, square-root regularisation of the orifice law, numerical (design page)
+    dP0: 1.0e+3                  # Pa, square-root regularisation of the orifice law, numerical (docs/design/plant_model.md)
     # --- LuGre friction (thesis chapter V) ---
     alpha0: 89.0                 # N, Coulomb friction, table 5.1
     alpha1: 184.0                # N, Stribeck friction, table 5.1

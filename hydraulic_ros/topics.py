@@ -12,20 +12,22 @@ One sensor sample is three messages with the same header stamp: the joint
 state (piston position and spool position) and one FluidPressure per chamber.
 QoS profiles and the reasons for them: ``nodes/qos.py``.
 
-| topic (relative) | type | content | QoS |
-|---|---|---|---|
-| ``joint_states`` | sensor_msgs/JointState | name ``[piston, spool]``, position ``[x_p (m), x_v (V, valve LVDT as in the thesis)]`` | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
-| ``chamber_1/pressure`` | sensor_msgs/FluidPressure | p1, Pa gauge (cap side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
-| ``chamber_2/pressure`` | sensor_msgs/FluidPressure | p2, Pa gauge (rod side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
-| ``supply/pressure`` | sensor_msgs/FluidPressure | supply pressure, Pa gauge, where measured | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
-| ``valve_command`` | std_msgs/Float64 | valve command u, V | reliable, volatile, depth 10 (lockstep: transient local) |
-| ``setpoint`` | std_msgs/Float64 | piston setpoint x_ref, m (absolute) | subscribed reliable, volatile (any publisher); ``setpoint`` publishes transient local |
-| ``setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it, `--lead` ahead of the stamp) | ``setpoint sine``: reliable, transient local, depth 64; the controller subscribes volatile and transient local |
-| ``friction_estimate`` | sensor_msgs/JointState | name ``[piston, bristle]``: position ``[x_hat m, z m]``, velocity ``[v_hat m/s, z' m/s]``, effort ``[F_f N, F_lugre N]`` | sensor data (lockstep: reliable, transient local) |
-| ``controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order (the last three: the loop's late, skipped and stale cycle counts), ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the answered sample | reliable, volatile, keep last 10000 |
-| ``bridge_diagnostics`` | std_msgs/Float64MultiArray | ``BRIDGE_DIAGNOSTICS_FIELDS`` in order (the DAQ link's counters since configure), 1 Hz while configured | reliable, volatile, depth 10 |
-| ``estop``, ``estop_reset`` | std_msgs/Bool | true latches / resets the hardware bridge's e-stop | reliable, volatile |
-| ``/clock`` | rosgraph_msgs/Clock | simulated time (plant_sim in lockstep) | clock QoS |
+::
+
+    | topic (relative) | type | content | QoS |
+    |---|---|---|---|
+    | ``joint_states`` | sensor_msgs/JointState | name ``[piston, spool]``, position ``[x_p (m), x_v (V, valve LVDT as in the thesis)]`` | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+    | ``chamber_1/pressure`` | sensor_msgs/FluidPressure | p1, Pa gauge (cap side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+    | ``chamber_2/pressure`` | sensor_msgs/FluidPressure | p2, Pa gauge (rod side) | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+    | ``supply/pressure`` | sensor_msgs/FluidPressure | supply pressure, Pa gauge, where measured | reliable, volatile, keep last 10000 (the loop subscribes best effort, keep last 1) |
+    | ``valve_command`` | std_msgs/Float64 | valve command u, V | reliable, volatile, depth 10 (lockstep: transient local) |
+    | ``setpoint`` | std_msgs/Float64 | piston setpoint x_ref, m (absolute) | subscribed reliable, volatile (any publisher); ``setpoint`` publishes transient local |
+    | ``setpoint_trajectory`` | std_msgs/Float64MultiArray | optional x_d and its three derivatives (m, m/s, m/s^2, m/s^3), stamp in ``layout.dim[0].label`` (``setpoint sine`` publishes it, `--lead` ahead of the stamp) | ``setpoint sine``: reliable, transient local, depth 64; the controller subscribes volatile and transient local |
+    | ``friction_estimate`` | sensor_msgs/JointState | name ``[piston, bristle]``: position ``[x_hat m, z m]``, velocity ``[v_hat m/s, z' m/s]``, effort ``[F_f N, F_lugre N]`` | sensor data (lockstep: reliable, transient local) |
+    | ``controller_diagnostics`` | std_msgs/Float64MultiArray | ``DIAGNOSTICS_FIELDS`` in order (the last three: the loop's late, skipped and stale cycle counts), ``layout.dim[0].label`` = ``stamp=SEC.NANOSEC`` of the answered sample | reliable, volatile, keep last 10000 |
+    | ``bridge_diagnostics`` | std_msgs/Float64MultiArray | ``BRIDGE_DIAGNOSTICS_FIELDS`` in order (the DAQ link's counters since configure), 1 Hz while configured | reliable, volatile, depth 10 |
+    | ``estop``, ``estop_reset`` | std_msgs/Bool | true latches / resets the hardware bridge's e-stop | reliable, volatile |
+    | ``/clock`` | rosgraph_msgs/Clock | simulated time (plant_sim in lockstep) | clock QoS |
 """
 
 DEFAULT_NAMESPACE = "/hydraulic"

@@ -1,4 +1,4 @@
-"""``hydraulic-record`` CLI: conversions, exit codes, live recording over DDS (design: recordings-and-diagnosis.md)."""
+"""``hydraulic-record`` CLI: conversions, exit codes, live recording over DDS (design: docs/guide/recordings.md)."""
 import os
 import signal
 import subprocess

@@ -6,7 +6,7 @@ references again. The other effects run through the cycle's in-process twin
 
 The plant and the controller's model have passive friction (sigma1 300 N s/m, ``--sigma1 300``):
 on the thesis' sigma1 1e4 the sine error is a stick-slip limit cycle of ~1 mm that no model
-compensation changes (README, Closing the loop, where that table is). Effect sizes are those of
+compensation changes (docs/results/diagnosis.md, Closing the loop, where that table is). Effect sizes are those of
 the shared recordings (config/effects/*.yaml).
 """
 import math
@@ -18,7 +18,7 @@ from hydraulic_ros.cli.close_loop import START, load_into_controller, run_close_
 from hydraulic_ros.cli.graph_demo import LockstepGraph
 from hydraulic_ros.model.parameters import default_config_path, load_parameters, write_parameter_file
 
-# as every DDS test here (docs/status.md, Test-suite note): a timing miss on the shared 2 cores is
+# as every DDS test here (docs/developer/history.md, "Test-suite note"): a timing miss on the shared 2 cores is
 # re-run once and named by `make test` (-rR); a real regression fails both runs
 
 

@@ -80,7 +80,7 @@ def test_pressure_offset_is_found_and_costs_no_tracking(cycles):
 def test_payload_is_named_and_a_worse_controller_is_rolled_back(cycles):
     """Payload 3 kg: named with its mass; the 7x heavier model raises the loop gain on s sevenfold,
     the valve saturates and the sine tracks worse (graph: 0.42 -> 4.05 mm), so the old model is put
-    back (kept false; README, Closing the loop). On two seeds of five the diagnosis calls it
+    back (kept false; docs/results/diagnosis.md, Closing the loop). On two seeds of five the diagnosis calls it
     ambiguous with payload_mass leading instead: then nothing is loaded."""
     r = cycles("payload_mass")
     v = r.verdict

@@ -3,8 +3,8 @@ sine, and the same effect in the controller's model brings the tracking back.
 
 The plant here has passive friction (sigma1 300 N s/m, inside the LuGre bound alpha2 alpha0/alpha1 =
 445): on the thesis' sigma1 1e4 the sine error is the stick-slip limit cycle (~1 mm whatever the
-model; README, Closing the loop) and would hide what a compensation does. Payload is not here:
-README, Closing the loop.
+model; docs/results/diagnosis.md, Closing the loop) and would hide what a compensation does. Payload is not here:
+docs/results/diagnosis.md, Closing the loop.
 
 Tolerances from the noise seeds 1-20 (``hydraulic-bench compensation-sweep --seeds 20 --json``,
 docs/results/accuracy.md; clean, before and after runs of one seed share its noise): each figure's
@@ -55,7 +55,7 @@ def test_effect_in_the_model_restores_the_tracking(effect):
 
 # The thesis plant (sigma1 1e4, stick-slip): the sine RMS is the limit cycle's (clean plant 0.88-1.51
 # mm over seeds 1-20), which no compensation changes; the step's steady-state error is what a
-# compensation shows (README, Closing the loop). Three-sigma bounds of seeds 1-20, or the worst
+# compensation shows (docs/results/diagnosis.md, Closing the loop). Three-sigma bounds of seeds 1-20, or the worst
 # seed where that lies outside (a skewed spread), rounded outward; worst seed in brackets: clean
 # <= 0.023 mm (0.0226, seed 17); null bias before >= 0.077 mm (0.0789, seed 7), after <= 0.025 mm
 # (0.0230, seed 1); deadband before >= 0.038 mm (0.0386, seed 8; its three-sigma bound 0.039 is

@@ -35,7 +35,7 @@ def params():
     return load_parameters()
 
 
-# The demo's figures (README, What the demo shows; ``hydraulic-demo --json``) are noise-free and
+# The demo's figures (docs/results/demo.md; ``hydraulic-demo --json``) are noise-free and
 # deterministic: ``hydraulic-bench demo-sweep --json`` gives the same step, chattering and thesis-eps
 # figures to every printed digit with the integrator's tolerances 3x and 10x tighter, so each is
 # asserted at its printed precision (half a unit of the last printed digit). The sine is
@@ -70,7 +70,7 @@ def test_sine_at_the_readme_figures(params):
 def test_boundary_layer_cuts_chattering_38x(params):
     """TV(u) of the sgn law 784 V/s against the sat law's 20.5 V/s: 38x less (the boundary layer's
     job: >= 10x); with the thesis' eps 0.1 at 1 kHz the step settles in 1.21 s but the layer cuts
-    chattering only 4.9x (the numerics note of plant-model.md)."""
+    chattering only 4.9x (the numerics note of docs/design/plant_model.md)."""
     c = tr.chattering(params, tr.STEP_GAINS_1KHZ)
     assert _printed(c["tv_sgn_per_s"], "784") and _printed(c["tv_sat_per_s"], "20.5"), c
     assert _printed(c["ratio"], "38"), c

@@ -1,4 +1,4 @@
-"""A recorded supply pressure ``p_s`` (optional column, recordings-and-diagnosis.md) tests the supply
+"""A recorded supply pressure ``p_s`` (optional column, docs/guide/recordings.md) tests the supply
 effects directly (``diagnose/supply.py``): a ripple the chambers cannot show (50 kPa at 37 Hz: the
 soft oil leaves ~30 Pa of chamber pressure, below the report's detection limit) is named from p_s
 through the CLI, a droop is measured, and a clean recording with p_s stays ``none``. Generator

@@ -4,7 +4,7 @@ Not an inverse crime: the true plant's beta is 20 % and Cv 10 % off the base par
 is given, the recordings pass 16-bit ADCs and the simulator runs at 8 initial substeps per sample
 (the tool itself never simulates: eq. 3.27 by least squares on Savitzky-Golay derivatives).
 
-Accuracy (README, Tools; docs/results/accuracy.md): the ten noise seeds 10, 20, .., 100 of
+Accuracy (docs/guide/tools.md; docs/results/accuracy.md): the ten noise seeds 10, 20, .., 100 of
 ``hydraulic-bench identify-sweep --json`` gave beta -0.64 .. +0.27 % (worst seed 30; mean -0.13 %,
 sd 0.35 %) and Cv -0.04 .. +0.35 % (worst seed 70; mean +0.09 %, sd 0.16 %). The tolerances are
 those seeds' three-sigma bounds, max |mean +- 3 sd|, rounded up: beta 1.2 %, Cv 0.6 % (the old

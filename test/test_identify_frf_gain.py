@@ -14,7 +14,7 @@ from hydraulic_ros.recording import read_thesis_table, write_recording_csv
 
 
 def test_table_a1_valve_constants():
-    """README (Tools): tau 0.51 ms, tau_d 0.515 ms, -3 dB bandwidth 304.5 Hz, eq. 3.3 fits 5.9x better
+    """docs/guide/tools.md (hydraulic-identify): tau 0.51 ms, tau_d 0.515 ms, -3 dB bandwidth 304.5 Hz, eq. 3.3 fits 5.9x better
     than eq. 3.2. Fixed data (the thesis' table), no seeds: each at its printed precision (half a unit
     of the last digit; measured 0.5098 ms, 0.5151 ms, 304.51 Hz, 5.89x)."""
     r = identify_valve_frf(read_thesis_table("A1"))

@@ -1,4 +1,4 @@
-"""Bode CSV and the thesis' Appendix A tables (design: recordings-and-diagnosis.md, "Bode data")."""
+"""Bode CSV and the thesis' Appendix A tables (design: docs/guide/recordings.md, "Bode data")."""
 import numpy as np
 import pytest
 
@@ -24,7 +24,7 @@ def test_table_A2_piston():
     assert b.n == 7
     np.testing.assert_allclose(b.amplitude_ratio, np.array([4.35, 2.694, 2.39, 1.94, 1.72, 0.87, 0.625]) / 5)
     assert np.all(b.phase_deg == -90.0)
-    # integrator-like: K = 0.2 1/s LVDT volts per valve volt (plant-model.md) -> |G| ~ K/omega at 0.2 Hz
+    # integrator-like: K = 0.2 1/s LVDT volts per valve volt (docs/design/plant_model.md) -> |G| ~ K/omega at 0.2 Hz
     assert b.amplitude_ratio[5] * b.omega[5] == pytest.approx(0.219, rel=0.01)
 
 

@@ -1,4 +1,4 @@
-"""Recording CSV: round trip, validation errors (design: recordings-and-diagnosis.md)."""
+"""Recording CSV: round trip, validation errors (design: docs/guide/recordings.md)."""
 import os
 
 import numpy as np
@@ -14,7 +14,7 @@ N = 300
 
 @pytest.fixture(scope="module")
 def sim_rec():
-    """An open-loop valve step on the reference plant with plant-model.md sensor noise."""
+    """An open-loop valve step on the reference plant with docs/design/plant_model.md sensor noise."""
     params = load_parameters()
     sim = PlantSimulator(params, position=0.05)
     rng = np.random.default_rng(1)

@@ -1,4 +1,4 @@
-"""rosbag2 recordings of the graph's topics (design: recordings-and-diagnosis.md; topics.py)."""
+"""rosbag2 recordings of the graph's topics (design: docs/guide/recordings.md; topics.py)."""
 import os
 
 import numpy as np

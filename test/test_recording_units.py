@@ -1,4 +1,4 @@
-"""Unit plausibility checks (design: recordings-and-diagnosis.md: SI units, Pa gauge, m, V)."""
+"""Unit plausibility checks (design: docs/guide/recordings.md: SI units, Pa gauge, m, V)."""
 import numpy as np
 import pytest
 

@@ -1,4 +1,4 @@
-"""Accuracy sweeps over noise seeds (benchmarks behind the README's accuracy figures, issue 21).
+"""Accuracy sweeps over noise seeds (benchmarks behind the accuracy figures of docs/results/accuracy.md, issue 21).
 
     hydraulic-bench identify-sweep [--seeds N] [--shared-recordings DIR] --json
     hydraulic-bench demo-sweep [--seeds N] --json
@@ -58,7 +58,7 @@ FRICTION_N_SUB = 4
 FAST_STEPS = ("valve_step_09.csv.gz", "valve_step_10.csv.gz", "valve_step_20.csv.gz", "valve_step_21.csv.gz")
 STEADY_FROM_S = 2.0
 #: effects of the compensation study (issue 13), sizes of the shared recordings; payload is not one
-#: (README, Closing the loop: a heavier model raises the loop gain)
+#: (docs/results/diagnosis.md, Closing the loop: a heavier model raises the loop gain)
 COMPENSATION_EFFECTS = (
     {"valve_null_bias": 0.12},
     {"deadband_width": 0.25},
@@ -500,7 +500,7 @@ def compensation_case(effect: dict, seed: int, sigma1: float | None = PASSIVE_SI
 COMPENSATION_FIGURES = {"clean_m": "max", "before_m": "min", "after_m": "max", "drop": "min",
                         "after_over_clean": "max", "before_over_clean": "min", "clean_step_sse_m": "max",
                         "before_step_sse_m": "min", "after_step_sse_m": "max"}
-#: the thesis plant's compensable step errors (README, Closing the loop: the step is what shows there)
+#: the thesis plant's compensable step errors (docs/results/diagnosis.md, Closing the loop: the step is what shows there)
 THESIS_STEP_EFFECTS = ({"valve_null_bias": 0.12}, {"deadband_width": 0.25})
 
 

@@ -12,7 +12,7 @@ left out: the controller runs its own estimator, that node only serves plots):
 3. **identification run**: the same references with the reaching gain ``eta`` lowered to
    ``identification_eta`` (default 1000 m/s^3, the diagnosis generator's gain): with the
    thesis' 1e4 the loop chatters between the valve's limits and the diagnosis calls even a
-   recording without any effect ``unexplained`` (README, "Closing the loop"). Recorded over
+   recording without any effect ``unexplained`` (docs/results/diagnosis.md, "Closing the loop"). Recorded over
    DDS (joint_states, chamber pressures, the controller's diagnostics for u and x_ref) and
    written as a CSV recording.
 4. ``hydraulic-diagnose RECORDING --params MODEL --write-params FILE`` (the command itself).

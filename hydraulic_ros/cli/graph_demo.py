@@ -30,7 +30,7 @@ sample). The recorder spins an EventsExecutor (with timeouts only).
 
 Processes are started and stopped through :mod:`.processes` (shared with
 ``hydraulic-launch``, the benchmarks and the tests); the graph runs in
-``namespace`` (default ``/hydraulic``). Lockstep speed: README, Benchmarks
+``namespace`` (default ``/hydraulic``). Lockstep speed: docs/developer/benchmarks.md
 (``hydraulic-bench lockstep``).
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``hydraulic-record``: convert and make recordings (design: recordings-and-diagnosis.md).
+"""``hydraulic-record``: convert and make recordings (design: docs/guide/recordings.md).
 
     hydraulic-record to-csv BAG_DIR OUT.csv      rosbag2 (MCAP or sqlite3) of the graph's topics -> recording CSV
     hydraulic-record to-bag IN.csv OUT_BAG_DIR   recording CSV -> rosbag2 (MCAP; --storage sqlite3)

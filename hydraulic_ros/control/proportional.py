@@ -4,7 +4,7 @@ The thesis used "a proportional controller of gain 10" on its LVDT signals
 (volts of the piston LVDT per volt of valve command). With the DTR-451 scale
 of 14 V over the 0.1524 m stroke that is 10 * 14/0.1524 = 918.6 V/m in SI,
 which is also what reproduces the thesis' piston gain K = 0.2 1/s
-(K = 0.2 LVDT-V/s per valve V; see plant-model.md errata).
+(K = 0.2 LVDT-V/s per valve V; see docs/design/errata.md).
 """
 from __future__ import annotations
 

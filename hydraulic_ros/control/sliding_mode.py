@@ -52,7 +52,7 @@ then exactly the thesis one):
 
 Not here: pressure-sensor offset and gain are undone on the measurements before
 the estimator and the law (smc_controller, with :class:`~hydraulic_ros.model.sensors.SensorArtefacts`);
-a valve transport delay is not compensated (README, "Closing the loop").
+a valve transport delay is not compensated (docs/guide/diagnosis.md, "What the controller compensates").
 """
 from __future__ import annotations
 

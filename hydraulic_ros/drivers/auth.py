@@ -1,6 +1,6 @@
 """Authentication of the DAQ link: the key file, the per-datagram MAC, the replay window, freshness.
 
-Protocol version 2 (``docs/udp_protocol.md``) carries in every datagram a 64-bit sequence number,
+Protocol version 2 (``docs/design/udp_protocol.md``) carries in every datagram a 64-bit sequence number,
 an *echo* (the newest sequence number the sender accepted from its peer) and a 16-byte keyed
 BLAKE2b MAC (``hashlib.blake2b(key=...)``, a MAC by construction: no HMAC wrapper needed) over all
 the bytes before it. A receiver (:class:`LinkGuard`) uses a datagram only if

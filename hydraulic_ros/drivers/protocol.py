@@ -1,6 +1,6 @@
 """UDP datagram protocol between the hardware bridge and the DAQ / real-time I/O unit.
 
-Byte layouts are in ``docs/udp_protocol.md``. All fields are little-endian.
+Byte layouts are in ``docs/design/udp_protocol.md``. All fields are little-endian.
 Nothing here touches a socket or a clock: ``pack_*`` builds bytes, ``unpack_*``
 checks magic, version, length and ranges and raises :class:`ProtocolError`
 (one line) for anything else, so a receiver can count bad datagrams and go on.

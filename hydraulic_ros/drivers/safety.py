@@ -150,7 +150,7 @@ class BridgeSafety:
         return ev
 
     def ramp_limit(self, now: float) -> float:
-        """The largest |u| (V) allowed at ``now`` by the ramp-in after the last activation."""
+        """The largest ``|u|`` (V) allowed at ``now`` by the ramp-in after the last activation."""
         T = self.config.ramp_in_time
         if T <= 0.0:
             return math.inf

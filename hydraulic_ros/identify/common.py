@@ -24,7 +24,7 @@ from scipy.signal import savgol_filter
 
 from ..exceptions import IdentificationError  # noqa: F401 - re-exported
 
-# DTR-451 piston LVDT: -7..+7 V over the 0.1524 m stroke (plant-model.md errata:
+# DTR-451 piston LVDT: -7..+7 V over the 0.1524 m stroke (docs/design/errata.md:
 # the thesis' K is piston-LVDT volts per valve volt).
 LVDT_VOLTS_PER_METRE = 14.0 / 0.1524
 

@@ -3,7 +3,7 @@
 Command shapes (one value per 1 ms step): valve steps (3.3.1, 5.2.2), pulses
 (3.3.2), slow ramps (5.2.1, 5.3), sines (3.5). :func:`simulate_recording` runs
 :func:`hydraulic_ros.sim.closed_loop.simulate_open_loop` with sensor noise
-(``SensorModel.typical()`` of plant-model.md by default, seeded) and returns a
+(``SensorModel.typical()`` of docs/design/plant_model.md by default, seeded) and returns a
 :class:`hydraulic_ros.recording.Recording`.
 """
 from __future__ import annotations
@@ -85,7 +85,7 @@ def friction_step_set(params, amplitudes, duration: float = 2.0, seed: int = 0, 
 
 
 def adc_sensors(stroke: float = 0.1524, bits: int = 16, pressure_range: float = 2.0e6, **kw) -> SensorModel:
-    """Typical sensor noise (plant-model.md) plus ``bits``-bit quantisation over the ranges of the shared
+    """Typical sensor noise (docs/design/plant_model.md) plus ``bits``-bit quantisation over the ranges of the shared
     recordings' README: +-10 V (u, x_v), 0..stroke (x_p), 0..``pressure_range`` Pa (p1, p2)."""
     levels = 2 ** bits
     return SensorModel.typical(quant_x_p=stroke / levels, quant_p1=pressure_range / levels,
@@ -115,7 +115,7 @@ def friction_step_recordings(params, amplitudes=FRICTION_STEP_AMPLITUDES, both_d
 #: the bulk-modulus experiment's sines (thesis 3.5): (amplitude V, frequency Hz), 6 s each from 30 mm
 BULK_MODULUS_SINES = ((3.0, 0.5), (6.0, 1.0))
 #: friction values 20-50 % off the thesis rig's, the start of the friction-map accuracy runs on the
-#: project's own simulator (README, Tools: friction)
+#: project's own simulator (docs/guide/tools.md, friction map)
 FRICTION_NOMINAL_OFF = {"alpha0": 70.0, "alpha1": 230.0, "alpha2": 1100.0, "v_s": 4.0e-3, "sigma0": 6.0e4,
                         "sigma1": 5.0e3}
 

@@ -66,7 +66,7 @@ from .kinematics import PistonVelocity
 PRESLIDING_MULTIPLE = 3.0
 #: length of a steady-sliding block [s] (one point of the static map)
 BLOCK_S = 0.5
-#: velocity spread allowed in a steady block (std / |mean|)
+#: velocity spread allowed in a steady block (``std / |mean|``)
 VELOCITY_TOLERANCE = 0.05
 #: friction change allowed over a steady block [N] (at least 3 noise standard errors of the trend)
 FRICTION_TOLERANCE_N = 1.0
@@ -79,7 +79,7 @@ LINE_FALSE_ALARM = 1e-3
 LINE_EDGE = 3.0
 #: samples closer than this to an end of the stroke are end-stop contact [m]
 END_MARGIN_M = 1.0e-3
-#: a slip is a burst of |v| above SLIP_FACTOR x the window's median |v| (and 10 noise stds above it)
+#: a slip is a burst of ``|v|`` above SLIP_FACTOR x the window's median ``|v|`` (and 10 noise stds above it)
 SLIP_FACTOR = 3.0
 #: bursts closer than this are one slip (a slip and its rebound) [s]
 SLIP_MERGE_S = 0.05
@@ -278,7 +278,7 @@ class PeriodicMotion:
 
 
 def _slip_bursts(v, vstd, dt, min_travel, x, noise_x):
-    """Slips: runs of |v| far above the window's median that move the piston more than ``min_travel``,
+    """Slips: runs of ``|v|`` far above the window's median that move the piston more than ``min_travel``,
     runs closer than ``SLIP_MERGE_S`` merged into one (a slip and its rebound). Returns ([(k0, k1, peak)], thr).
 
     ``peak`` is a lower bound of the slip's peak speed [m/s]: the fastest one-sample step of the positions

@@ -334,7 +334,7 @@ class FrictionProblem:
         return best
 
     def rescale(self, q) -> None:
-        """Per-recording residual scale: max(1, 1.4826 median |r|) of its windows at ``q`` (a recording whose
+        """Per-recording residual scale: ``max(1, 1.4826 median |r|)`` of its windows at ``q`` (a recording whose
         slips the 1 kHz samples cannot follow weighs less instead of dragging the steady blocks' fit); a
         recording whose scale exceeds ``MISFIT_LIMIT`` is left out, as long as the others keep more residuals
         than there are free parameters."""

@@ -8,7 +8,7 @@ Three ways, as in the thesis (0.2, 0.236, 0.24 there):
 - valve step, eq. 3.13: ``x_p'(inf) = K A``.
 - valve pulse, eq. 3.16: ``x_p(inf) = K A t0`` (``A t0`` = integral of the command).
 
-``K`` is piston-LVDT volts per valve volt (plant-model.md errata): recordings
+``K`` is piston-LVDT volts per valve volt (docs/design/errata.md): recordings
 are in metres, converted with the DTR-451 scale 14 V / 0.1524 m = 91.86 V/m.
 """
 from __future__ import annotations

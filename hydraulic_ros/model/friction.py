@@ -11,7 +11,7 @@ through) and its steady-state map (:meth:`FrictionModel.steady_state`).
 
 The bristle state of the dynamic models is advanced by an exponential update
 that is exact for a velocity held over the step, so it is stable for any
-``sigma0`` and step (the stiffness notes of plant-model.md).
+``sigma0`` and step (the stiffness notes of docs/design/plant_model.md).
 """
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def stribeck_map(v, alpha0, alpha1, alpha2, v_s):
 @njit(cache=True, error_model="numpy")
 def lugre_z_step(z, v, dt, sigma0, g):
     """Advance the bristle state z over dt with v held (eq. 5.5), exactly:
-    z' = v - a z with a = sigma0 |v| / g, so z(dt) = z_ss + (z - z_ss) e^{-a dt}."""
+    ``z' = v - a z`` with ``a = sigma0 |v| / g``, so ``z(dt) = z_ss + (z - z_ss) e^{-a dt}``."""
     a = sigma0 * abs(v) / g
     if a * dt < 1e-12:
         return z + v * dt
@@ -157,7 +157,7 @@ class ClassicalStatic(FrictionModel):
 
     At rest the force is the stiction ``F_s`` in the direction of
     ``applied_force_sign`` (the direction it opposes); a history treats
-    |v| < ``zero_velocity`` as rest."""
+    ``|v| < zero_velocity`` as rest."""
 
     stiction: float = 273.0
     coulomb: float = 89.0
@@ -181,7 +181,7 @@ class ClassicalStatic(FrictionModel):
 
 @dataclass
 class Dahl(FrictionModel):
-    """Dahl model eq. 4.10 (alpha = 1): z' = v - sigma |v| z / F_c, F = sigma z."""
+    """Dahl model eq. 4.10 (alpha = 1): ``z' = v - sigma |v| z / F_c``, ``F = sigma z``."""
 
     sigma: float = 4.0e4
     coulomb: float = 89.0

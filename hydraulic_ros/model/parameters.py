@@ -1,4 +1,4 @@
-"""Validated plant parameter sets (design page `plant-model.md`).
+"""Validated plant parameter sets (design page `docs/design/plant_model.md`).
 
 A :class:`PlantParameters` holds every constant of the reference model in SI
 units. It is built from a dict or from a ROS parameter file (``/**:
@@ -197,7 +197,7 @@ def _check_value(name: str, value, source: str) -> float:
 
 @dataclass(frozen=True)
 class PlantParameters:
-    """Every constant of the reference plant (plant-model.md), SI units, validated."""
+    """Every constant of the reference plant (docs/design/plant_model.md), SI units, validated."""
 
     values: Mapping[str, float] = field(default_factory=dict)
 

@@ -10,13 +10,13 @@ damping satisfies
 model", IEEE Trans. Automatic Control 45(4):830-832, 2000; the bound is also discussed with the
 stick-slip it causes in Astrom and Canudas de Wit, "Revisiting the LuGre friction model", IEEE
 Control Systems Magazine 28(6):101-114, 2008). The derivation with the bristle storage
-sigma0 z^2/2: substituting eq. 5.5 into F_f v gives
+sigma0 z^2/2: substituting eq. 5.5 into F_f v gives::
 
     F_f v - d/dt(sigma0 z^2/2) = sigma0^2 |v| z^2 / g + alpha2 v^2 + sigma1 v^2 (1 - sigma0 z sgn(v) / g)
 
 The last term is negative where the bristles are deflected beyond their steady state
-(sigma0 |z| > g(v), which happens when g drops along the Stribeck curve). With |z| <= F_s/sigma0
-its worst case, at |v| -> oo with sigma0 |z| = F_s, is v^2 (alpha2 - sigma1 (F_s - F_c)/F_c): the
+(``sigma0 |z| > g(v)``, which happens when g drops along the Stribeck curve). With ``|z| <= F_s/sigma0``
+its worst case, at ``|v| -> oo`` with ``sigma0 |z| = F_s``, is v^2 (alpha2 - sigma1 (F_s - F_c)/F_c): the
 dissipation rate stays >= 0 for every motion exactly when the bound holds. The thesis' sigma1
 (1.64e3 .. 8e5 N s/m against a bound of 445 N s/m with table 5.1) is far outside: its friction
 can release energy, which drives violent stick-slip.

@@ -1,4 +1,4 @@
-"""Reference plant equations (plant-model.md), compiled with numba.
+"""Reference plant equations (docs/design/plant_model.md), compiled with numba.
 
 State ``y = (x_v, x_v', x_p, v_p, p1, p2, z)`` (the reference plant), extended to 11 states
 ``(..., p1_port, p2_port, x_L, v_L)`` when a structural effect needs states of its own (a hose
@@ -19,7 +19,7 @@ underlapped spool, drift of beta, alpha2 and the leak over run time;
 ``docs/design/structural_effects.md``); at their neutral defaults the equations are exactly the
 reference ones. :func:`plant_jacobian` is the analytic Jacobian used by the
 Rosenbrock integrator, exact with every extension switched on (except on the
-kinks: v = 0, |x_v - bias| = deadband width, the end stops).
+kinks: v = 0, ``|x_v - bias|`` = deadband width, the end stops).
 """
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ P_ATM = 101325.0
 
 @njit(cache=True, error_model="numpy")
 def orifice_root(d, dP0):
-    """r(d) = d/(d^2+dP0^2)^(1/4) ~ sign(d) sqrt(|d|) (plant-model.md)."""
+    """``r(d) = d/(d^2+dP0^2)^(1/4) ~ sign(d) sqrt(|d|)`` (docs/design/plant_model.md)."""
     return d / np.sqrt(np.sqrt(d * d + dP0 * dP0))
 
 

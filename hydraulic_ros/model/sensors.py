@@ -24,7 +24,7 @@ from numba import njit
 
 from ..exceptions import ParameterError
 
-# typical sensor noise of plant-model.md (white, standard deviations at 1 kHz; SI units)
+# typical sensor noise of docs/design/plant_model.md (white, standard deviations at 1 kHz; SI units)
 TYPICAL_NOISE = {"x_p": 5e-6, "p1": 2e3, "p2": 2e3, "x_v": 5e-3}
 
 # name -> (attribute, unit, description, low, high, neutral)

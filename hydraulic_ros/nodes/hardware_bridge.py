@@ -25,7 +25,7 @@ ros2 CLI is not installed):
   works whatever the controller is commanding at that moment: it never moves
   the valve.
 
-The DAQ link is authenticated (``drivers/auth.py``, ``docs/udp_protocol.md``):
+The DAQ link is authenticated (``drivers/auth.py``, ``docs/design/udp_protocol.md``):
 forged, unsigned, replayed and too-old datagrams are refused, never published
 and never reach the valve; they are counted on ``bridge_diagnostics``
 (``topics.BRIDGE_DIAGNOSTICS_FIELDS``, 1 Hz) and logged at most once a second.

@@ -4,7 +4,7 @@ Publishes per sample, all with one header stamp: ``joint_states`` (piston x_p
 m, spool x_v V), ``chamber_1/pressure``, ``chamber_2/pressure`` (and
 ``supply/pressure`` when ``publish_supply``); takes ``valve_command``
 (Float64, V). Relative names, default namespace ``/hydraulic``. Optional white
-sensor noise (``sensor_noise``: the typical levels of plant-model.md,
+sensor noise (``sensor_noise``: the typical levels of docs/design/plant_model.md,
 ``noise_seed``).
 
 The simulated plant is plant_sim's own: its plant parameters (the table's
@@ -129,7 +129,7 @@ PARAMS = ParamTable(
     Param("sample_rate", float, 1000.0, "sensor sample rate = plant step 1/dt", "Hz", low=1.0, high=20000.0, read_only=True),
     Param("initial_position", float, 0.05, "piston position at start (rest state)", "m", low=0.0, high=10.0, read_only=True),
     Param("n_sub", int, 2, "integrator substeps per sample", low=1, high=1000, rebuild="plant"),
-    Param("sensor_noise", bool, False, "add white sensor noise (plant-model.md typical levels)"),
+    Param("sensor_noise", bool, False, "add white sensor noise (docs/design/plant_model.md typical levels)"),
     Param("noise_seed", int, -1, "noise seed (-1: random); a new seed restarts the noise sequence", low=-1,
           high=2**31 - 1, rebuild="noise"),
     Param("watchdog_timeout", float, 0.05, "realtime: 0 V when no valve command within this time", "s", low=1e-3, high=10.0),

@@ -21,22 +21,24 @@ last setpoint. Default-QoS publishers meet only the volatile subscription
 (only during the moments a transient-local one exists would ``ros2 topic pub``
 see an incompatible subscription: one warning, delivery unaffected).
 
-| profile | reliability | durability | depth | used for |
-|---|---|---|---|---|
-| :data:`STREAM_QOS` | reliable | volatile | 10000 | publishers of the sensor streams and the controller diagnostics |
-| :data:`SENSOR_QOS` | best effort | volatile | 5 | friction estimate (publisher), plain sensor subscriptions |
-| :data:`SENSOR_QOS_LATEST` | best effort | volatile | 1 | the loop's sensor subscriptions: only the newest sample matters |
-| :data:`COMMAND_QOS` | reliable | volatile | 10 | valve command (lockstep counts on every command arriving) |
-| :data:`SETPOINT_QOS` | reliable | volatile | 1 | setpoint subscriptions (any publisher) |
-| :data:`SETPOINT_LATCHED_QOS` | reliable | transient local | 1 | the ``setpoint`` tool's publisher; the late-join subscription |
-| :data:`TRAJECTORY_QOS` | reliable | volatile | 64 | setpoint trajectory subscriptions that hear any publisher (samples come ahead of their stamps, in bursts) |
-| :data:`TRAJECTORY_LATCHED_QOS` | reliable | transient local | 64 | ``setpoint sine``'s trajectory publisher; the controller's second trajectory subscription, which gets its first samples whatever the order of discovery |
-| :data:`ESTOP_QOS` | reliable | volatile | 10 | e-stop and e-stop reset |
-| :data:`STATUS_QOS` | reliable | volatile | 10 | ``bridge_diagnostics`` (1 Hz) |
-| :data:`CLOCK_QOS` | best effort | volatile | 1 | ``/clock`` as rclpy's TimeSource subscribes to it |
-| :data:`LOCKSTEP_STREAM_QOS` | reliable | transient local | 10000 | plant_sim's sensor publishers in lockstep |
-| :data:`LOCKSTEP_OUTPUT_QOS` | reliable | transient local | 10 | the command and the estimate of sim-time nodes (lockstep) |
-| :data:`LOCKSTEP_INPUT_QOS` | reliable | transient local | 1 | what a lockstep node waits for: the sim-time nodes' sensor readers, plant_sim's command and estimate readers |
+::
+
+    | profile | reliability | durability | depth | used for |
+    |---|---|---|---|---|
+    | :data:`STREAM_QOS` | reliable | volatile | 10000 | publishers of the sensor streams and the controller diagnostics |
+    | :data:`SENSOR_QOS` | best effort | volatile | 5 | friction estimate (publisher), plain sensor subscriptions |
+    | :data:`SENSOR_QOS_LATEST` | best effort | volatile | 1 | the loop's sensor subscriptions: only the newest sample matters |
+    | :data:`COMMAND_QOS` | reliable | volatile | 10 | valve command (lockstep counts on every command arriving) |
+    | :data:`SETPOINT_QOS` | reliable | volatile | 1 | setpoint subscriptions (any publisher) |
+    | :data:`SETPOINT_LATCHED_QOS` | reliable | transient local | 1 | the ``setpoint`` tool's publisher; the late-join subscription |
+    | :data:`TRAJECTORY_QOS` | reliable | volatile | 64 | setpoint trajectory subscriptions that hear any publisher (samples come ahead of their stamps, in bursts) |
+    | :data:`TRAJECTORY_LATCHED_QOS` | reliable | transient local | 64 | ``setpoint sine``'s trajectory publisher; the controller's second trajectory subscription, which gets its first samples whatever the order of discovery |
+    | :data:`ESTOP_QOS` | reliable | volatile | 10 | e-stop and e-stop reset |
+    | :data:`STATUS_QOS` | reliable | volatile | 10 | ``bridge_diagnostics`` (1 Hz) |
+    | :data:`CLOCK_QOS` | best effort | volatile | 1 | ``/clock`` as rclpy's TimeSource subscribes to it |
+    | :data:`LOCKSTEP_STREAM_QOS` | reliable | transient local | 10000 | plant_sim's sensor publishers in lockstep |
+    | :data:`LOCKSTEP_OUTPUT_QOS` | reliable | transient local | 10 | the command and the estimate of sim-time nodes (lockstep) |
+    | :data:`LOCKSTEP_INPUT_QOS` | reliable | transient local | 1 | what a lockstep node waits for: the sim-time nodes' sensor readers, plant_sim's command and estimate readers |
 
 Lockstep (plant_sim ``clock_mode: lockstep``, the other nodes ``use_sim_time``) is a chain of
 one-shot messages: plant_sim publishes sample k and waits for its command (and estimate), which wait

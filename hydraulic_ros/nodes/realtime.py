@@ -11,7 +11,7 @@ the DDS and executor threads created later inherit them:
   measures) for the process's life: idle CPUs stay in states that wake within
   that many microseconds (0: polling idle; costs power).
 
-Why (measured, see the README's loop benchmark): on this KVM guest
+Why (measured, see the loop benchmark in docs/developer/benchmarks.md): on this KVM guest
 (cpuidle-haltpoll, guest halt polling off) waking a halted vCPU is the largest
 single cost of a DDS hop: loop benchmark p50 0.53 -> 0.28 periods, p99 0.95 ->
 0.41-0.49 with the request held.

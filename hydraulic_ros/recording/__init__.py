@@ -1,4 +1,4 @@
-"""Recording layer: CSV and rosbag2 recordings, Bode data (design: recordings-and-diagnosis.md).
+"""Recording layer: CSV and rosbag2 recordings, Bode data (design: docs/guide/recordings.md).
 
 ``read_recording(path)`` reads a recording CSV or a rosbag2 folder of the node
 graph's topics into a validated :class:`Recording`; ``read_bode(path)`` reads a

@@ -1,10 +1,10 @@
-"""Bode (frequency-response) CSV files (design: recordings-and-diagnosis.md, "Bode data").
+"""Bode (frequency-response) CSV files (design: docs/guide/recordings.md, "Bode data").
 
 Columns ``f_hz`` (Hz), ``amplitude_ratio`` (output over input amplitude) and
 ``phase_deg`` (output minus input, negative for lag); one row per frequency,
 frequencies strictly increasing. Lines starting with ``#`` are comments and
 other columns are ignored. The thesis' tables A.1 (valve) and A.2 (piston,
-LVDT volts over valve volts, plant-model.md Errata) ship as package data, see
+LVDT volts over valve volts, docs/design/errata.md) ship as package data, see
 :func:`thesis_table_path`.
 """
 from __future__ import annotations

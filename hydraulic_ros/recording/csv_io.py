@@ -1,6 +1,6 @@
 """Recording CSV files: the :class:`Recording` container, reading, validation, writing.
 
-Format (design: recordings-and-diagnosis.md, "Recording (CSV)"): one header
+Format (design: docs/guide/recordings.md, "Recording (CSV)"): one header
 line, one row per sample, comma separated, SI units, uniform sampling. Columns
 ``t, u, x_v, x_p, p1, p2`` are required, ``x_ref`` and ``p_s`` optional; other
 columns are ignored. Lines starting with ``#`` before the header are skipped.
@@ -34,7 +34,7 @@ MAX_INTERPOLATED_GAP = 5  # lost samples in a row that regularise_sampling inter
 
 @dataclass
 class Recording:
-    """One recording in SI units (design: recordings-and-diagnosis.md).
+    """One recording in SI units (design: docs/guide/recordings.md).
 
     ``t`` s, ``u`` V, ``x_v`` V, ``x_p`` m, ``p1``/``p2`` Pa gauge; ``x_ref`` m and
     ``p_s`` Pa are ``None`` when not recorded. ``source`` is the file it came from.

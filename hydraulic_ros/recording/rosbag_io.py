@@ -1,4 +1,4 @@
-"""rosbag2 recordings of the node graph's own topics (design: recordings-and-diagnosis.md).
+"""rosbag2 recordings of the node graph's own topics (design: docs/guide/recordings.md).
 
 Uses the pure-Python ``rosbags`` library, no ROS install needed. Both storage
 formats of rosbag2 are read, MCAP (what ``ros2 bag record`` writes by default

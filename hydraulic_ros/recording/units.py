@@ -1,7 +1,7 @@
-"""Plausibility checks for the units of a recording (design: recordings-and-diagnosis.md).
+"""Plausibility checks for the units of a recording (design: docs/guide/recordings.md).
 
 A recording is in SI units: pressures in Pa gauge (1e4..2e6 Pa on this rig,
-supply 1.38e6 Pa), positions in m (stroke 0.1524 m, plant-model.md), spool
+supply 1.38e6 Pa), positions in m (stroke 0.1524 m, docs/design/plant_model.md), spool
 position and command in V (+-10 V). Each function returns a one-line problem
 description, or ``None`` when the values look right. They only catch units
 that are plainly wrong (bar/psi/MPa for Pa, mm for m, raw counts for V).
@@ -28,7 +28,7 @@ def pressure_unit_problem(name: str, values, other=None) -> str | None:
     (the other chamber, if given) stays below ~2000 yet above 0.05: a
     pressurised rig in bar (~14), psi (~200) or MPa (~1.4). An unpressurised
     rig in Pa reads ~0 (exactly, in simulation) or exceeds 2000 through sensor
-    noise (2e3 Pa std, plant-model.md), so it is not flagged.
+    noise (2e3 Pa std, docs/design/plant_model.md), so it is not flagged.
     """
     v = np.asarray(values, dtype=float)
     if v.size == 0:

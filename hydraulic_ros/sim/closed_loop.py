@@ -66,7 +66,7 @@ class SensorModel:
 
     @classmethod
     def typical(cls, **kw) -> "SensorModel":
-        """Noise levels of plant-model.md (:data:`~hydraulic_ros.model.sensors.TYPICAL_NOISE`);
+        """Noise levels of docs/design/plant_model.md (:data:`~hydraulic_ros.model.sensors.TYPICAL_NOISE`);
         ``kw`` sets fields, and :class:`SensorArtefacts` fields (``offset_p1``, ``position_lag``, ...)
         go into ``artefacts``."""
         art = {k: kw.pop(k) for k in list(kw) if k in _ARTEFACT_FIELDS}
@@ -265,7 +265,7 @@ class SimResult:
         return self.log[:, 1:8]
 
     def to_recording_columns(self) -> dict:
-        """Columns of the recording format (recordings-and-diagnosis.md): measured signals."""
+        """Columns of the recording format (docs/guide/recordings.md): measured signals."""
         cols = {"t": self.t, "u": self["u"], "x_v": self["x_v"], "x_p": self["x_p"], "p1": self["p1"], "p2": self["p2"]}
         if self.meta.get("closed_loop"):
             cols["x_ref"] = self["x_ref"]

@@ -7,7 +7,7 @@ import numpy as np
 def step_metrics(t, x, target: float, step_size: float, band_fraction: float = 0.02,
                  final_window_s: float = 1.0, t_step: float = 0.0, x_ref=None) -> dict:
     """2 % settling time [s from the step], overshoot [% of the step], steady-state
-    error (mean |target - x| over the last ``final_window_s``) [m], RMS error [m]
+    error (mean ``|target - x|`` over the last ``final_window_s``) [m], RMS error [m]
     (of ``x_ref - x`` when given, else of ``target - x`` after the step)."""
     t = np.asarray(t, float)
     x = np.asarray(x, float)
@@ -31,14 +31,14 @@ def step_metrics(t, x, target: float, step_size: float, band_fraction: float = 0
 
 
 def tracking_metrics(t, x, x_ref, skip_s: float = 1.0) -> dict:
-    """RMS and maximum |x_ref - x| after the first ``skip_s`` seconds [m]."""
+    """RMS and maximum ``|x_ref - x|`` after the first ``skip_s`` seconds [m]."""
     t = np.asarray(t, float)
     e = (np.asarray(x_ref, float) - np.asarray(x, float))[t >= t[0] + skip_s]
     return {"rms_error_m": float(np.sqrt(np.mean(e ** 2))), "max_error_m": float(np.max(np.abs(e)))}
 
 
 def total_variation_per_second(t, u) -> float:
-    """Chattering measure: sum |u_k+1 - u_k| over the run divided by its length [V/s]."""
+    """Chattering measure: sum ``|u_k+1 - u_k|`` over the run divided by its length [V/s]."""
     t = np.asarray(t, float)
     u = np.asarray(u, float)
     span = t[-1] - t[0] if t.size > 1 else 1.0
