@@ -205,6 +205,11 @@ def _line_rates(P, xv, x, v, p1, p2, pp1, pp2, t):
     return d1, d2, be1 / v1 * (s1 - c), be1 / v1 * c, be2 / v2 * c, be2 / v2 * (-s2 - c)
 
 
+LINE_NEGLIGIBLE = 1e6
+"""Hose resistance [Pa s/m^3] below which the balances replay no hose: its drop ``R q`` at full flow
+(1e-4 m^3/s) is 100 Pa, a twentieth of the pressure sensors' noise; below it the hose replay's
+substep count grows without bound (the chambers' coefficient ``(f - 1) / R`` loses its digits)."""
+MAX_LINE_SUBSTEPS = 10000  # more substeps per sample than this: the hose replay refuses (raises)
 LINE_STEP = 0.4  # the chambers' effective hose rate times a substep stays below this (explicit midpoint)
 
 
@@ -254,6 +259,8 @@ def _line_substeps(P, xv, v1, v2, pp1, pp2, t, dt):
         _, _, f1, f2 = _port_follow(P, xv, pp1, pp2, t, 0.5 * dt / n)
         lam = be * max(abs(f1 - 1.0) / v1, abs(f2 - 1.0) / v2) / r
         n = max(n, int(dt * lam / LINE_STEP) + 1)
+    if n > MAX_LINE_SUBSTEPS:
+        raise ValueError("hose replay: more than MAX_LINE_SUBSTEPS substeps per sample (resistance below LINE_NEGLIGIBLE?)")
     return n
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
 
-from .balances import (Kinematics, burst_mask, chambers_behind_hoses, chambers_from_ports, force_kernel, hydraulic_kernel,
+from .balances import (LINE_NEGLIGIBLE, Kinematics, burst_mask, chambers_behind_hoses, chambers_from_ports, force_kernel, hydraulic_kernel,
                        hydraulic_line_kernel, load_coupling_force, segment_bounds, segments, valve_prediction,
                        window_residuals)
 from .channels import CHANNELS
@@ -230,7 +230,7 @@ class BalanceModel:
         out = np.empty((nw, L, 2))
         sens = np.empty((nw, L, 2, 2))
         prior = np.broadcast_to(self._start_prior(), (nw, 2))
-        if params["line_resistance"] > 0.0:  # chambers behind hoses, the sensors at the ports
+        if params["line_resistance"] >= LINE_NEGLIGIBLE:  # chambers behind hoses, the sensors at the ports
             c1, c2 = np.empty(len(starts)), np.empty(len(starts))  # a window starts from its chambers' pressures
             chambers_from_ports(params.to_array(), np.ascontiguousarray(self.x_v[starts]),
                                 np.ascontiguousarray(p0[:, 0]), np.ascontiguousarray(p0[:, 1]), c1, c2)
@@ -351,7 +351,7 @@ class BalanceModel:
         P = params.to_array()
         p1 = np.ascontiguousarray(art.true_pressure(self.p["p1"], "p1"))
         p2 = np.ascontiguousarray(art.true_pressure(self.p["p2"], "p2"))
-        if params["line_resistance"] > 0.0:  # the sensors read the ports: the chambers are behind the hoses
+        if params["line_resistance"] >= LINE_NEGLIGIBLE:  # the sensors read the ports: the chambers are behind the hoses
             p1, p2 = self._behind_hoses(P, art, kin, p1, p2)
         res = np.full(self.n, np.nan)
         zs = np.empty(self.n)

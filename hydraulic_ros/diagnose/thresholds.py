@@ -13,7 +13,8 @@ MISMATCH_RATIO = 2.5
 EXPLAINED_RATIO = 2.5
 """Block ratio a channel may keep once an effect explains the recording."""
 MAX_INPUT_XCORR = 0.3
-"""Largest correlation of the residual's block means with the command's that an explanation may leave."""
+"""Largest correlation of the residual's block means with the command's that an explanation may leave
+(judged in channels whose block ratio is above 1)."""
 TIE = 0.1
 """Candidates whose held-out gains differ by less than this share of the best are a tie."""
 MIN_EFFECT_SIZE = 1.0

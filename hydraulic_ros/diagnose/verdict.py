@@ -25,7 +25,8 @@ Decision (thresholds: :mod:`.thresholds`):
    sensor gain can be "significant" and still mean nothing), its main parameter is
    distinguishable from the neutral value (95 % interval), and what it leaves is noise at the
    sensors' level, uncorrelated with the command: every channel's block ratio at most
-   ``EXPLAINED_RATIO``, the command correlation of the balances it touches below ``MAX_INPUT_XCORR``.
+   ``EXPLAINED_RATIO``, the command correlation of the balances it touches below ``MAX_INPUT_XCORR``
+   where their block means carry more than the noise (block ratio above 1).
 3. One explaining candidate, clearly ahead of every other that explains (by more than ``TIE`` of
    its gain, or the other is the more elaborate model and no better): it is **named**. Look-alikes
    are compared against each other here, not only against the baseline: an offset against a gain,
@@ -106,7 +107,11 @@ def explains(c) -> tuple[bool, str]:
         if np.isfinite(r) and r > EXPLAINED_RATIO:
             return False, f"leaves structure in {ch} (block ratio {r:.2f})"
         xc = st.get("xcorr_u", 0.0)
-        if ch in touched and xc > MAX_INPUT_XCORR:
+        # the correlation is scale-free: it judges a leftover only where the block means carry more
+        # than the noise (block ratio above 1); below, a command-shaped remainder is smaller than the
+        # noise's own block scatter (an 8000 N/m spring's baseline misfit raises the force noise
+        # estimate: what the spring leaves has block ratio 0.16 and correlation 0.52)
+        if ch in touched and r > 1.0 and xc > MAX_INPUT_XCORR:
             return False, f"leaves a residual in {ch} correlated with the command ({xc:.2f})"
     return True, ""
 

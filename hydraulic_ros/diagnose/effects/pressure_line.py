@@ -9,9 +9,9 @@ orifice at a pressure the chamber does not have, and the force balance a driving
 volume (a lag ``R V / beta`` of a few ms at these sizes: the hydraulic balance replays the port
 pressures as states of their own) are fitted; the resistance is the main parameter. Look-alikes: a valve
 deadband or null bias (a flow-dependent pressure error near null), a pressure-sensor gain (an error
-growing with the pressure, not the flow). The resistance's lower bound, 1e7 Pa s/m^3, is where the
-drop ``R q`` at full flow (1e-4 m^3/s) falls to 1 kPa, half the pressure sensors' noise: below it a
-hose is not in the recording (and the chambers' substeps would grow without bound). The evidence must
+growing with the pressure, not the flow). A resistance below
+:data:`~hydraulic_ros.diagnose.balances.LINE_NEGLIGIBLE` (1e6 Pa s/m^3, a 100 Pa drop at full flow)
+is replayed as no hose. The evidence must
 be in the chambers' pressures (``evidence_channels``): a hose that shifts the force balance by
 ``R q A`` shifts the port pressures by ``R q``, several noise levels at these sizes; a gain in the
 force balance alone is a flow-like term standing in for viscous friction and a pressure lag (clean
@@ -22,7 +22,7 @@ from .base import Effect, Variant
 
 EFFECT = Effect(
     name="pressure_line", kind="plant", subsystems=("hydraulic", "force"),
-    variants=(Variant("", (Param("resistance", "plant:line_resistance", "Pa s/m^3", 1e7, 1e11, 1e8,
+    variants=(Variant("", (Param("resistance", "plant:line_resistance", "Pa s/m^3", 0.0, 1e11, 1e8,
                                  grid=(3e8, 1e9, 3e9, 1e10)),
                            Param("volume", "plant:line_volume", "m^3", 1e-8, 1e-4, 1e-6, log=True))),),
     signature=("measured pressures lead the chambers' by R q while oil flows (supplied chamber high, draining one "
