@@ -29,9 +29,10 @@ def test_null_bias_is_named_loaded_into_the_running_controller_and_tracking_impr
     assert r.refused is None and r.kept
     # the recording came over DDS complete (the recorder interpolates at most 10 lost samples in a row)
     assert (tmp_path / "identification_run.csv").is_file()
-    # issue 13 item 4: sine tracking RMS at least 30 % lower (measured 0.072 -> 0.014 mm, -80 %), and
-    # the step's steady-state error with it (0.077 -> 0.007 mm)
-    assert r.improvement() >= 0.3, (r.before["sine"], r.after["sine"])
+    # sine tracking RMS at least 77 % lower, the bound of the in-process twin (its five noise seeds:
+    # 79.8-83.3 %; this lockstep graph: 0.072 -> 0.014 mm, -80.2 % on 20 of 20 cycles, docs/results/
+    # graph.md), and the step's steady-state error with it (0.077 -> 0.007 mm)
+    assert r.improvement() >= 0.77, (r.before["sine"], r.after["sine"])
     assert r.after["step"]["steady_state_error_m"] < 0.5 * r.before["step"]["steady_state_error_m"]
 
 
