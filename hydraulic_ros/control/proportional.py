@@ -26,6 +26,18 @@ class ProportionalGains:
     gain: float = THESIS_PROPORTIONAL_GAIN
 
     def to_array(self) -> np.ndarray:
+        """Gains as the controller configuration array of the numba law.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``N_CC`` values: the kind and ``gain`` [V/m] in their slots.
+
+        Raises
+        ------
+        GainError
+            If ``gain`` is not a finite number > 0 V/m.
+        """
         if not (math.isfinite(self.gain) and self.gain > 0):
             raise GainError(f"proportional gain = {self.gain!r} must be > 0 V/m")
         c = np.zeros(N_CC)

@@ -64,6 +64,7 @@ class Step:
     filter_time_constant: float = 0.0
 
     def to_array(self) -> np.ndarray:
+        """Step as the reference array of the numba loop (``start``, ``amplitude`` [m], ``t0``, filter constant [s])."""
         r = np.zeros(N_REF)
         r[REF_KIND] = KIND_STEP
         r[REF_T0] = self.t0
@@ -73,6 +74,7 @@ class Step:
         return r
 
     def final_value(self) -> float:
+        """Position the step settles to, ``start + amplitude`` [m]."""
         return self.start + self.amplitude
 
 
@@ -104,6 +106,7 @@ class Sine:
         return self.derivatives(t)[:, 0]
 
     def to_array(self) -> np.ndarray:
+        """Sine as the reference array of the numba loop (amplitude, offset [m], omega [rad/s], phase [rad], t0 [s])."""
         r = np.zeros(N_REF)
         r[REF_KIND] = KIND_SINE
         r[REF_T0] = self.t0
@@ -117,9 +120,18 @@ class Sine:
 
 @dataclass(frozen=True)
 class Constant:
+    """Constant position reference.
+
+    Attributes
+    ----------
+    value : float
+        Desired piston position ``x_d`` [m]; its derivatives are 0.
+    """
+
     value: float
 
     def to_array(self) -> np.ndarray:
+        """Constant as the reference array of the numba loop (``value`` [m])."""
         r = np.zeros(N_REF)
         r[REF_KIND] = KIND_CONSTANT
         r[REF_START] = self.value

@@ -35,6 +35,26 @@ class FrictionEstimate:
 
 @dataclass
 class ControlOutput:
+    """Output of the control law for one sample (SI units).
+
+    Attributes
+    ----------
+    u : float
+        Valve command after saturation [V].
+    u_linear : float
+        Equivalent-control (model) part of the command [V].
+    u_robust : float
+        Switching (robust) part of the command [V].
+    s : float
+        Sliding variable [m/s^2].
+    f_hat : float
+        Model drift term of the third-order error dynamics [m/s^3].
+    b : float
+        Input gain of the third-order dynamics [m/s^3/V].
+    tracking_error : float
+        ``x_d - x_p`` [m].
+    """
+
     u: float  # command [V], saturated
     u_linear: float  # [V]
     u_robust: float  # [V]
@@ -63,6 +83,7 @@ class FrictionEstimatorCore:
         self.cfg = np.asarray(cfg, dtype=float)
 
     def reset(self) -> None:
+        """Zero the estimator state (position [m], velocity [m/s], bristle [m], forces [N]); the next update re-initialises."""
         self.state[:] = 0.0
 
     def restore(self, estimate: FrictionEstimate, x_p: float, p1: float, p2: float) -> None:
@@ -77,6 +98,20 @@ class FrictionEstimatorCore:
         st[FE_DRIVE] = drive_force(float(p1), float(p2), self.P)
 
     def update(self, x_p: float, p1: float, p2: float) -> FrictionEstimate:
+        """Advance the estimator by one sample.
+
+        Parameters
+        ----------
+        x_p : float
+            Measured piston position [m].
+        p1, p2 : float
+            Measured chamber pressures [Pa].
+
+        Returns
+        -------
+        FrictionEstimate
+            Position [m], velocity [m/s], bristle state [m] and rate [m/s], friction forces [N].
+        """
         friction_estimator_step(self.state, float(x_p), float(p1), float(p2), self.dt, self.P, self.cfg)
         s = self.state
         return FrictionEstimate(s[FE_X], s[FE_V], s[FE_Z], s[FE_ZDOT], s[FE_F], s[FE_F_LUGRE])
@@ -126,6 +161,18 @@ class ControllerCore:
         return float(c[0]), float(c[1]), float(c[2]), float(c[3]), float(c[4])
 
     def set_gains(self, gains) -> None:
+        """New gains from the next sample on.
+
+        Parameters
+        ----------
+        gains : SlidingModeGains or ProportionalGains or array_like
+            Gains (validated by their ``to_array``), or a ready configuration array of ``N_CC`` values.
+
+        Raises
+        ------
+        GainError
+            If the gains are invalid.
+        """
         if isinstance(gains, (SlidingModeGains, ProportionalGains)):
             self.cfg = gains.to_array()  # validates
         else:

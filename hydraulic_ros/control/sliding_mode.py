@@ -114,6 +114,19 @@ class SlidingModeGains:
     uncertainty_bound: float = 0.0
 
     def validate(self) -> "SlidingModeGains":
+        """Check the gains and return them.
+
+        Returns
+        -------
+        SlidingModeGains
+            ``self``, unchanged.
+
+        Raises
+        ------
+        GainError
+            If a gain is not finite, ``lambda1`` [1/s] or ``lambda2`` [1/s^2] is not > 0 (unstable sliding
+            surface), ``eps`` [m/s^2] or ``eta`` [m/s^3] is not > 0, or ``uncertainty_bound`` [m/s^3] is < 0.
+        """
         for name in ("lambda1", "lambda2", "eta", "eps", "uncertainty_bound"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -137,6 +150,19 @@ class SlidingModeGains:
         return dataclasses.replace(self, **changes).validate()
 
     def to_array(self) -> np.ndarray:
+        """Validated gains as the controller configuration array of the numba law.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``N_CC`` values: kind, switching law, ``lambda1`` [1/s], ``lambda2`` [1/s^2], ``eta`` [m/s^3],
+            ``uncertainty_bound`` [m/s^3], ``eps`` [m/s^2].
+
+        Raises
+        ------
+        GainError
+            If :meth:`validate` refuses the gains.
+        """
         self.validate()
         c = np.zeros(N_CC)
         c[CC_KIND] = KIND_SMC

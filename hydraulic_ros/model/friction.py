@@ -89,9 +89,35 @@ class FrictionModel:
     name = "friction"
 
     def force(self, velocity, dt: float) -> np.ndarray:  # pragma: no cover - interface
+        """Friction force along a sampled velocity history.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float
+            Sample interval [s] (ignored by memoryless models).
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force at each sample [N].
+        """
         raise NotImplementedError
 
     def steady_state(self, velocity) -> np.ndarray:  # pragma: no cover - interface
+        """Steady-state friction force at constant velocity.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N].
+        """
         raise NotImplementedError
 
 
@@ -110,19 +136,72 @@ class LuGre(FrictionModel):
 
     @classmethod
     def from_parameters(cls, p) -> "LuGre":
+        """LuGre model from a parameter mapping.
+
+        Parameters
+        ----------
+        p : mapping
+            ``alpha0``, ``alpha1`` [N], ``alpha2`` [N s/m], ``v_s`` [m/s], ``sigma0`` [N/m] and
+            ``sigma1`` [N s/m], e.g. a :class:`~hydraulic_ros.model.parameters.PlantParameters`.
+
+        Returns
+        -------
+        LuGre
+            The model, bristle state starting at 0 m.
+        """
         return cls(p["alpha0"], p["alpha1"], p["alpha2"], p["v_s"], p["sigma0"], p["sigma1"])
 
     def force(self, velocity, dt: float) -> np.ndarray:
+        """LuGre friction force along a velocity history (eq. 5.5-5.7), from the bristle state ``z0``.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float
+            Sample interval [s] of the explicit bristle update.
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force at each sample [N].
+        """
         v = np.ascontiguousarray(velocity, dtype=float)
         f, _ = _lugre_history(v, float(dt), self.z0, self.alpha0, self.alpha1, self.alpha2, self.v_s, self.sigma0, self.sigma1)
         return f
 
     def bristle_state(self, velocity, dt: float) -> np.ndarray:
+        """Bristle deflection along a velocity history (eq. 5.5), from ``z0``.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float
+            Sample interval [s] of the explicit bristle update.
+
+        Returns
+        -------
+        numpy.ndarray
+            Bristle deflection ``z`` at each sample, before that sample's update [m].
+        """
         v = np.ascontiguousarray(velocity, dtype=float)
         _, z = _lugre_history(v, float(dt), self.z0, self.alpha0, self.alpha1, self.alpha2, self.v_s, self.sigma0, self.sigma1)
         return z
 
     def steady_state(self, velocity) -> np.ndarray:
+        """Steady-state LuGre force, the Stribeck map eq. 5.12.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N].
+        """
         v = np.asarray(velocity, dtype=float)
         return np.vectorize(lambda x: stribeck_map(x, self.alpha0, self.alpha1, self.alpha2, self.v_s))(v)
 
@@ -143,9 +222,35 @@ class StribeckMap(FrictionModel):
     name = "stribeck"
 
     def force(self, velocity, dt: float = 0.0) -> np.ndarray:
+        """Stribeck friction force at each sample (memoryless: the steady state).
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float, optional
+            Sample interval [s]; ignored.
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N].
+        """
         return self.steady_state(velocity)
 
     def steady_state(self, velocity) -> np.ndarray:
+        """Stribeck map eq. 5.12: ``(alpha0 + alpha1 exp(-(v/v_s)^2)) sgn(v) + alpha2 v``.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N] (0 N at v = 0).
+        """
         v = np.asarray(velocity, dtype=float)
         sgn = np.sign(v)
         return (self.alpha0 + self.alpha1 * np.exp(-(v / self.v_s) ** 2)) * sgn + self.alpha2 * v
@@ -166,9 +271,35 @@ class ClassicalStatic(FrictionModel):
     name = "classical"
 
     def force(self, velocity, dt: float = 0.0) -> np.ndarray:
+        """Classical friction force at each sample (memoryless: the steady state).
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float, optional
+            Sample interval [s]; ignored.
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N].
+        """
         return self.steady_state(velocity)
 
     def steady_state(self, velocity) -> np.ndarray:
+        """Coulomb plus viscous force when moving, 0 N at rest (``|v| < zero_velocity``).
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N]; use :meth:`breakaway` for the force at rest.
+        """
         v = np.asarray(velocity, dtype=float)
         moving = np.abs(v) >= self.zero_velocity
         return np.where(moving, self.coulomb * np.sign(v) + self.viscous * v, 0.0)
@@ -189,10 +320,36 @@ class Dahl(FrictionModel):
     name = "dahl"
 
     def force(self, velocity, dt: float) -> np.ndarray:
+        """Dahl friction force ``sigma z`` along a velocity history, from ``z0``.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity samples [m/s].
+        dt : float
+            Sample interval [s] of the explicit state update.
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force at each sample [N].
+        """
         v = np.ascontiguousarray(velocity, dtype=float)
         return _dahl_history(v, float(dt), self.z0, self.sigma, self.coulomb)
 
     def steady_state(self, velocity) -> np.ndarray:
+        """Steady-state Dahl force: the Coulomb level ``F_c sgn(v)``.
+
+        Parameters
+        ----------
+        velocity : array_like
+            Piston velocity [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction force [N].
+        """
         v = np.asarray(velocity, dtype=float)
         return self.coulomb * np.sign(v)
 

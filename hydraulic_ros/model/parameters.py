@@ -28,6 +28,24 @@ from .passivity import check_passivity
 
 @dataclass(frozen=True)
 class Spec:
+    """One plant parameter: name, unit, meaning and allowed range.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (key in the parameter file).
+    unit : str
+        SI unit text, e.g. ``"N s/m"`` (empty for dimensionless).
+    description : str
+        What the parameter is.
+    low, high : float
+        Allowed range, in the parameter's unit (``high`` may be ``inf``).
+    low_open : bool
+        True: the value must be > ``low`` (not >=).
+    default : float or None
+        Value used when the file omits it; None: required.
+    """
+
     name: str
     unit: str
     description: str
@@ -37,6 +55,7 @@ class Spec:
     default: float | None = None  # None: required
 
     def range_text(self) -> str:
+        """Allowed range as text for error messages, e.g. ``"> 0 and <= 1 m"``."""
         lo = f"> {self.low:g}" if self.low_open else f">= {self.low:g}"
         hi = "" if math.isinf(self.high) else f" and <= {self.high:g}"
         unit = f" {self.unit}" if self.unit else ""
@@ -226,6 +245,7 @@ class PlantParameters:
 
     @classmethod
     def default(cls) -> "PlantParameters":
+        """The packaged default parameters (the default file of :func:`default_config_path`)."""
         return load_parameters(default_config_path())
 
     def _check_geometry(self, source: str) -> None:
@@ -287,6 +307,18 @@ class PlantParameters:
         return PlantParameters.from_dict(d)
 
     def to_dict(self, include_extensions: bool = True) -> dict[str, float]:
+        """Parameter values by name, in SI units.
+
+        Parameters
+        ----------
+        include_extensions : bool, optional
+            False: only the thesis' reference parameters, without the extensions of this package.
+
+        Returns
+        -------
+        dict of str to float
+            Values in each parameter's SI unit (see :class:`Spec`).
+        """
         names = PARAMETER_NAMES if include_extensions else tuple(s.name for s in REFERENCE_SPECS)
         return {n: float(self.values[n]) for n in names}
 

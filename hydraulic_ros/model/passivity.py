@@ -46,6 +46,7 @@ class PassivityCheck:
 
     @property
     def passive(self) -> bool:
+        """True when ``sigma1`` [N s/m] is within the passivity bound [N s/m]."""
         return self.sigma1 <= self.bound
 
     @property
@@ -54,6 +55,7 @@ class PassivityCheck:
         return self.sigma1 / self.bound if self.bound > 0 else float("inf")
 
     def message(self) -> str:
+        """One-line verdict naming sigma1 and the bound [N s/m] (and the ratio when outside)."""
         if self.passive:
             return f"sigma1 = {self.sigma1:g} N s/m is within the LuGre passivity bound alpha2 alpha0/alpha1 = {self.bound:.4g} N s/m"
         return (f"sigma1 = {self.sigma1:g} N s/m is {self.ratio:.3g}x the LuGre passivity bound alpha2 alpha0/alpha1 = "

@@ -172,6 +172,7 @@ class SensorArtefacts:
         return getattr(self, "gain_" + channel) * true + getattr(self, "offset_" + channel)
 
     def with_(self, **changes) -> "SensorArtefacts":
+        """A copy with the named fields (SI units, as the fields) replaced."""
         return replace(self, **changes)
 
     def to_parameters(self) -> dict:
