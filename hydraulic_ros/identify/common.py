@@ -49,9 +49,11 @@ class Estimate:
 
     @property
     def identified(self) -> bool:
+        """True when the recordings determine the quantity (``status == "identified"``)."""
         return self.status == "identified"
 
     def text(self) -> str:
+        """One report line: ``name = value unit`` with its standard error or 95 % interval, or why it is unidentified."""
         unit = f" {self.unit}" if self.unit else ""
         if not self.identified:
             exp = f"; would be determined by: {self.experiment}" if self.experiment else ""
@@ -82,6 +84,30 @@ class IdentResult:
     figsize: tuple = (8.0, 6.0)
 
     def add(self, name, value, stderr=float("nan"), unit="", note="", update=False, interval=None):
+        """Record an estimate.
+
+        Parameters
+        ----------
+        name : str
+            Quantity name (the YAML name for a model parameter).
+        value : float
+            Estimate, in ``unit``.
+        stderr : float, optional
+            Standard error, in ``unit`` (nan: unknown).
+        unit : str, optional
+            SI unit text, e.g. ``"N s/m"``.
+        note : str, optional
+            How it was obtained, for the report.
+        update : bool, optional
+            Also write it into the parameter file's updates.
+        interval : tuple of float, optional
+            (low, high) 95 % interval, in ``unit``.
+
+        Returns
+        -------
+        Estimate
+            The stored estimate.
+        """
         iv = None if interval is None else (float(interval[0]), float(interval[1]))
         self.estimates[name] = Estimate(name, float(value), float(stderr), unit, note, interval=iv)
         if update:
@@ -96,12 +122,16 @@ class IdentResult:
         return self.estimates[name]
 
     def summary(self) -> str:
+        """The report: the experiment, one line per estimate (values with units), then the notes."""
         lines = [f"{self.experiment}:"]
         lines += ["  " + e.text() for e in self.estimates.values()]
         lines += ["  note: " + n for n in self.notes]
         return "\n".join(lines)
 
     def to_json(self) -> dict:
+        """JSON-able result: values by name in SI units (None: unidentified), ``stderr``, ``interval_95``
+        and ``status`` where they apply, ``experiment``, ``notes`` and ``details``.
+        """
         d = {name: (e.value if e.identified else None) for name, e in self.estimates.items()}
         d["stderr"] = {name: (e.stderr if np.isfinite(e.stderr) else None) for name, e in self.estimates.items()}
         has_iv = any(e.interval is not None for e in self.estimates.values())
@@ -135,6 +165,22 @@ class Progress:
 
 
 def odd_window(n: int, at_least: int = 5, at_most: int | None = None) -> int:
+    """An odd filter window length in samples.
+
+    Parameters
+    ----------
+    n : int
+        Wanted length [samples].
+    at_least : int, optional
+        Smallest length [samples].
+    at_most : int, optional
+        Largest length [samples] (rounded down to odd); None: no limit.
+
+    Returns
+    -------
+    int
+        ``n`` clipped to the limits, made odd (rounded up, or down at ``at_most``).
+    """
     n = max(int(n), at_least)
     if at_most is not None:
         n = min(n, at_most if at_most % 2 else at_most - 1)
@@ -219,6 +265,22 @@ def driving_force(rec, params) -> np.ndarray:
 
 
 def require_duration(rec, seconds: float, experiment: str) -> None:
+    """Refuse a recording shorter than an experiment needs.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording.
+    seconds : float
+        Shortest usable duration [s].
+    experiment : str
+        Experiment name for the message.
+
+    Raises
+    ------
+    IdentificationError
+        If ``rec.duration`` is shorter than ``seconds`` (one line naming the file and both durations).
+    """
     if rec.duration < seconds:
         raise IdentificationError(
             f"recording {rec.source or '(in memory)'} is too short for {experiment}: "

@@ -118,6 +118,7 @@ class FrictionSegment:
     blocks: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
+        """JSON-able segment (SI units): sample indices dropped, stick-slip fields only for stick-slip, blocks only when present."""
         d = asdict(self)
         d.pop("i0")
         d.pop("i1")
@@ -174,6 +175,23 @@ class RecordingSignals:
 
 
 def recording_signals(rec, params, velocity: PistonVelocity) -> RecordingSignals:
+    """The signals of one recording that the segmentation and the fits use.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    params : PlantParameters
+        Plant model (areas [m^2], mass [kg], gravity [m/s^2], stroke [m]).
+    velocity : PistonVelocity
+        Piston velocity estimate of the recording.
+
+    Returns
+    -------
+    RecordingSignals
+        Time [s], command [V], position [m], sample interval [s], driving force ``p1 A1 - p2 A2 - m g`` [N]
+        and its noise std [N] (at least 1e-6 N), velocity, mass [kg], stroke [m].
+    """
     F = driving_force(rec, params)
     return RecordingSignals(rec.source, rec.t, rec.u, rec.x_p, rec.dt, F, max(noise_std(F), 1e-6), velocity,
                             params["mass"], params["stroke"])

@@ -162,6 +162,7 @@ class MomentumWindows:
 
     @property
     def n_used(self) -> int:
+        """Number of windows entering the fit (0 when the recording is left out)."""
         return 0 if self.left_out else int(np.sum(self.use))
 
 
@@ -222,6 +223,18 @@ class SteadyBlocks:
 
     @classmethod
     def from_segments(cls, segments_per_recording):
+        """Map points of the steady segments of several recordings.
+
+        Parameters
+        ----------
+        segments_per_recording : sequence of list of FrictionSegment
+            Segments of each recording; the recording index becomes ``group``.
+
+        Returns
+        -------
+        SteadyBlocks
+            Velocity [m/s], friction [N] and its std [N] of every steady block (empty when there is none).
+        """
         rows = [(b[2], b[3], b[4], g) for g, segs in enumerate(segments_per_recording) for s in segs
                 if s.label == "steady" for b in s.blocks]
         if not rows:
@@ -230,14 +243,30 @@ class SteadyBlocks:
         return cls(a[:, 0], a[:, 1], a[:, 2], a[:, 3].astype(int))
 
     def subset(self, keep_groups) -> "SteadyBlocks":
+        """The blocks of the recordings (``group`` indices) in ``keep_groups``."""
         m = np.isin(self.group, list(keep_groups))
         return SteadyBlocks(self.velocity[m], self.friction[m], self.se[m], self.group[m])
 
     @property
     def n(self) -> int:
+        """Number of map points."""
         return int(self.velocity.size)
 
     def stribeck_part(self, a1, vs):
+        """Stribeck term of eq. 5.12 at the blocks' velocities.
+
+        Parameters
+        ----------
+        a1 : float
+            alpha1 [N].
+        vs : float
+            Stribeck velocity v_s [m/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``alpha1 exp(-(v/v_s)^2) sgn(v)`` [N].
+        """
         return a1 * np.exp(-(self.velocity / vs) ** 2) * np.sign(self.velocity)
 
     def linear_fit(self, a1, vs):
@@ -252,6 +281,18 @@ class SteadyBlocks:
         return coef, cov, chi2
 
     def residual(self, th):
+        """Map residuals of eq. 5.12 in the blocks' standard errors.
+
+        Parameters
+        ----------
+        th : array_like
+            Parameter vector in ``NAMES`` order (alpha0, alpha1 [N], alpha2 [N s/m], v_s [m/s], sigma0 [N/m], sigma1 [N s/m]).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(model - friction) / se`` per block [1].
+        """
         model = th[I_A0] * np.sign(self.velocity) + th[I_A2] * self.velocity + self.stribeck_part(th[I_A1], th[I_VS])
         return (model - self.friction) / self.se
 
@@ -280,6 +321,19 @@ class FrictionProblem:
         self.profile_static = profile_static
 
     def theta(self, q) -> np.ndarray:
+        """Full parameter vector of the log-parameters ``q``.
+
+        Parameters
+        ----------
+        q : array_like
+            Natural logarithms of the free parameters (of their SI values).
+
+        Returns
+        -------
+        numpy.ndarray
+            Parameter vector in ``NAMES`` order (SI units): free ones ``exp(q)``, fixed ones from
+            ``fixed``, alpha0 [N] and alpha2 [N s/m] profiled from the blocks when ``profile_static``.
+        """
         th = self.fixed.copy()
         th[self.free] = np.exp(q)
         if self.profile_static:
@@ -289,6 +343,20 @@ class FrictionProblem:
         return th
 
     def residual(self, q, groups=None) -> np.ndarray:
+        """Stacked residuals [1] of the momentum windows and the steady blocks (non-finite ones set to 1e6).
+
+        Parameters
+        ----------
+        q : array_like
+            Log-parameters, as for :meth:`theta`.
+        groups : collection of int, optional
+            Recording indices whose windows enter (None: all).
+
+        Returns
+        -------
+        numpy.ndarray
+            Residuals in noise standard deviations.
+        """
         th = self.theta(q)
         parts = [self.dynamic_residual(th, groups)]
         if self.blocks.n:  # profiled: alpha0, alpha2 fit them best, and the low-velocity ones still inform alpha1, v_s
@@ -299,6 +367,22 @@ class FrictionProblem:
         return r
 
     def solve(self, q0, groups=None, max_nfev=None):
+        """Bounded least squares over the log-parameters (``LOWER``/``UPPER`` in SI units).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Starting log-parameters (clipped into the bounds).
+        groups : collection of int, optional
+            Recording indices whose windows enter (None: all).
+        max_nfev : int, optional
+            Limit of residual evaluations (None: scipy's default).
+
+        Returns
+        -------
+        scipy.optimize.OptimizeResult
+            ``x`` are the fitted log-parameters; pass them to :meth:`theta`.
+        """
         lb = np.log(LOWER[self.free])
         ub = np.log(UPPER[self.free])
         q0 = np.clip(q0, lb + 1e-9, ub - 1e-9)

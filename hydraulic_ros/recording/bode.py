@@ -42,6 +42,7 @@ class BodeData:
 
     @property
     def n(self) -> int:
+        """Number of frequency points."""
         return int(self.f_hz.size)
 
     @property

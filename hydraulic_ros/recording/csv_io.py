@@ -317,6 +317,24 @@ def parse_table(path: str, required, optional=(), what: str = "recording",
 
 
 def parse_recording_csv(path: str) -> Recording:
+    """Read a recording CSV file without validating it (:func:`validate_recording` checks it).
+
+    Parameters
+    ----------
+    path : str
+        CSV file (optionally gzip-compressed); SI columns ``t`` [s], ``u`` [V], ``x_v`` [V], ``x_p`` [m],
+        ``p1``, ``p2`` [Pa gauge], optional ``x_ref`` [m], ``p_s`` [Pa].
+
+    Returns
+    -------
+    Recording
+        The columns as arrays, ``source`` = ``path``; a dropped partial last line is named in ``warnings``.
+
+    Raises
+    ------
+    RecordingError
+        One line naming the file, column and row of a missing column, a short row or a non-numeric cell.
+    """
     warnings: list[str] = []
     data, header_line = parse_table(path, REQUIRED_COLUMNS, OPTIONAL_COLUMNS, warnings=warnings)
     rec = Recording(**data, source=path, warnings=warnings)

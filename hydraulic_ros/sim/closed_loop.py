@@ -253,6 +253,7 @@ class SimResult:
 
     @property
     def t(self) -> np.ndarray:
+        """Sample times [s] (log column 0)."""
         return self.log[:, 0]
 
     @property

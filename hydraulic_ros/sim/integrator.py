@@ -577,6 +577,27 @@ class PlantSimulator:
         return float(self.state[i1]), float(self.state[i2])
 
     def step(self, u: float, dt: float) -> np.ndarray:
+        """Advance the plant by one sample with the valve command held.
+
+        Parameters
+        ----------
+        u : float
+            Valve command [V] (a non-finite command is taken as 0 V); with ``valve_delay`` > 0 the
+            command in force is the one given ``valve_delay`` [s] earlier.
+        dt : float
+            Sample interval [s].
+
+        Returns
+        -------
+        numpy.ndarray
+            The plant state after the step (SI units, the layout of ``model.plant``; the simulator's own
+            array, not a copy).
+
+        Raises
+        ------
+        IntegrationError
+            If the integrator cannot meet its tolerance; the failed step is not taken.
+        """
         u = float(u)
         if not np.isfinite(u):
             u = 0.0

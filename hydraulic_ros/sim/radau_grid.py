@@ -63,10 +63,34 @@ STRUCTURAL_DURATION = 3.0  # s
 
 
 def rms(a, b) -> float:
+    """RMS of the difference of two equally long arrays, in their unit.
+
+    Parameters
+    ----------
+    a, b : array_like
+        The two series, e.g. positions [m].
+
+    Returns
+    -------
+    float
+        ``sqrt(mean((a - b)^2))``, in the unit of ``a``.
+    """
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
 
 def grid_params(sigma1: float):
+    """Default plant parameters with ``sigma1`` replaced.
+
+    Parameters
+    ----------
+    sigma1 : float
+        LuGre bristle damping [N s/m].
+
+    Returns
+    -------
+    PlantParameters
+        The default plant with that ``sigma1``.
+    """
     return load_parameters().replace(sigma1=float(sigma1))
 
 
@@ -126,6 +150,20 @@ def _decode(d) -> np.ndarray:
 
 
 def reference_file(directory: str, case) -> str:
+    """Path of the stored closed-loop Radau reference of a case.
+
+    Parameters
+    ----------
+    directory : str
+        Directory of the references (e.g. ``test/radau_reference``).
+    case : float or str
+        A sigma1 of ``GRID_SIGMA1`` [N s/m] or the name of a structural effect (``STRUCTURAL_CASES``).
+
+    Returns
+    -------
+    str
+        ``closed_loop_sigma1_<sigma1>.npz`` or ``closed_loop_<effect>.npz`` in ``directory``.
+    """
     name = f"closed_loop_{case}.npz" if isinstance(case, str) else f"closed_loop_sigma1_{case:g}.npz"
     return os.path.join(directory, name)
 
@@ -138,6 +176,18 @@ def closed_loop_reference(case, duration: float | None = None, rtol: float = RTO
 
 
 def write_closed_loop_references(directory: str, progress=print, cases=GRID_SIGMA1) -> None:
+    """Solve the closed-loop Radau references (rtol 1e-10 and 1e-8, the tight solve where they differ by
+    more than ``TARGET_RMS_M``) and store them.
+
+    Parameters
+    ----------
+    directory : str
+        Where to write the ``.npz`` files (created if missing).
+    progress : callable, optional
+        Called with one line per case (its run time [s] and the R8-R10 RMS difference [m]).
+    cases : sequence, optional
+        sigma1 values [N s/m] and/or structural effect names; default ``GRID_SIGMA1``.
+    """
     os.makedirs(directory, exist_ok=True)
     for case in cases:
         t0 = time.perf_counter()
@@ -155,6 +205,21 @@ def write_closed_loop_references(directory: str, progress=print, cases=GRID_SIGM
 
 
 def load_closed_loop_reference(directory: str, case) -> dict:
+    """Read a stored closed-loop reference.
+
+    Parameters
+    ----------
+    directory : str
+        Directory of the references.
+    case : float or str
+        A sigma1 [N s/m] or a structural effect name, as for :func:`reference_file`.
+
+    Returns
+    -------
+    dict
+        ``meta`` (generation settings and key), ``x_r10`` and ``x_r8``: piston positions [m] at the
+        1 ms samples from Radau at rtol 1e-10 and 1e-8, and ``x_tight`` [m] for a sensitive case.
+    """
     with np.load(reference_file(directory, case)) as z:
         d = {"meta": json.loads(str(z["meta"])), "x_r10": _decode(z["x_r10"]), "x_r8": _decode(z["x_r8"])}
         if "x_tight" in z:
@@ -174,6 +239,7 @@ def closed_loop_case(directory: str, case) -> dict:
 
 
 def main(argv=None) -> int:
+    """Command line of the accuracy grid (``--write DIR``, ``--references DIR``, ``--structural``)."""
     ap = argparse.ArgumentParser(prog="python -m hydraulic_ros.sim.radau_grid", description=__doc__.split("\n\n")[0])
     ap.add_argument("--write", metavar="DIR", help="generate the closed-loop Radau references into DIR")
     ap.add_argument("--references", metavar="DIR", help="compare the closed loop with the references in DIR")

@@ -55,6 +55,20 @@ def _tol(tolerance) -> dict:
 
 
 def step_reference(start: float = STEP_START, size: float = STEP_SIZE) -> Step:
+    """The thesis' step reference (figure 7.5).
+
+    Parameters
+    ----------
+    start : float, optional
+        Position before the step [m] (default 0.05 m).
+    size : float, optional
+        Step amplitude [m] (default 0.02 m).
+
+    Returns
+    -------
+    Step
+        Unfiltered step at t = 0 s.
+    """
     return Step(start=start, amplitude=size)
 
 
@@ -70,6 +84,29 @@ def run_step(params, gains, duration: float = 5.0, sensors=None, seed: int = 1, 
 
 
 def run_sine(params, gains, duration: float = 15.0, sensors=None, seed: int = 1, tolerance=None):
+    """The thesis' sine tracking run (section 7.3.2, offset 0.05 m).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        True plant (the controller's model too).
+    gains : SlidingModeGains or ProportionalGains
+        Controller gains.
+    duration : float, optional
+        Simulated time [s].
+    sensors : SensorModel, optional
+        Sensor noise and quantisation (None: ideal sensors).
+    seed : int, optional
+        Seed of the sensor noise.
+    tolerance : tuple of float, optional
+        (rtol, atol) of the simulator's error test (None: its defaults).
+
+    Returns
+    -------
+    tuple
+        (:class:`~hydraulic_ros.sim.closed_loop.SimResult`, metrics dict: ``rms_error_m``,
+        ``max_error_m`` [m] after the first 1 s, ``tv_u_per_s`` [V/s]).
+    """
     r = simulate_closed_loop(params, gains, SINE, duration, sensors=sensors, seed=seed, **_tol(tolerance))
     m = tracking_metrics(r.t, r["x_p_true"], r["x_ref"], skip_s=1.0)
     m["tv_u_per_s"] = total_variation_per_second(r.t, r["u"])
@@ -102,6 +139,7 @@ class LawResult:
 
     @property
     def released(self) -> bool:
+        """True when the friction released more than ``RELEASE_TOLERANCE_J`` [J] in the run."""
         return self.released_energy_j > RELEASE_TOLERANCE_J
 
 
@@ -127,13 +165,16 @@ class RobustnessCase:
 
     @property
     def meets(self) -> bool:
+        """True when the 1 kHz SMC meets the steady-state bound ``SSE_BOUND_M`` [m] in this case."""
         return self.smc.meets
 
     @property
     def why(self) -> str:
+        """Why the SMC run meets or misses the bound (text naming errors in m)."""
         return self.smc.why
 
     def to_dict(self) -> dict:
+        """JSON-able summary: the case's fields, each law's steady-state and RMS errors [m], released energies [J]."""
         d = {k: v for k, v in self.__dict__.items() if k not in ("smc", "smc_eps05", "p")}
         d.update(smc_steady_state_error_m=self.smc.steady_state_error_m, smc_rms_error_m=self.smc.rms_error_m,
                  p_steady_state_error_m=self.p.steady_state_error_m, p_rms_error_m=self.p.rms_error_m,
