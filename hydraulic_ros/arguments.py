@@ -10,5 +10,6 @@ class OneLineParser(argparse.ArgumentParser):
     stderr, exit code 2."""
 
     def error(self, message):  # noqa: D401 - argparse API
+        """Exit with status 2 and the first line of ``message`` only (no usage block)."""
         first = message.splitlines()[0] if message else "bad arguments"
         self.exit(2, f"{self.prog}: error: {first}\n")

@@ -40,6 +40,18 @@ LOOP_FAULT_HIGH = 21e-3
 
 # --- ADC / DAC -----------------------------------------------------------------
 def counts_to_volts(counts: int) -> float:
+    """ADC counts to the input voltage.
+
+    Parameters
+    ----------
+    counts : int
+        Signed 16-bit ADC reading [counts].
+
+    Returns
+    -------
+    float
+        Input voltage [V] (``ADC_FULL_SCALE`` at 32768 counts).
+    """
     return float(counts) / ADC_COUNTS_PER_VOLT
 
 
@@ -65,6 +77,18 @@ def volts_to_dac(volts: float) -> int:
 
 
 def dac_to_volts(code: int) -> float:
+    """DAC code to the output voltage.
+
+    Parameters
+    ----------
+    code : int
+        DAC code, 0 .. ``DAC_MAX_CODE`` (4095).
+
+    Returns
+    -------
+    float
+        Output voltage [V]: -10 V at code 0, in steps of ``DAC_STEP`` (20/4095 V).
+    """
     return -DAC_FULL_SCALE + int(code) * DAC_STEP
 
 
@@ -82,9 +106,11 @@ class LinearCalibration:
     offset: float
 
     def to_si(self, volts: float) -> float:
+        """Sensor voltage [V] to the measured value ``gain*V + offset`` [SI, e.g. m]."""
         return self.gain * volts + self.offset
 
     def to_volts(self, value: float) -> float:
+        """Measured value [SI, e.g. m] to the sensor voltage [V] (inverse of :meth:`to_si`)."""
         return (value - self.offset) / self.gain
 
 
@@ -98,17 +124,21 @@ class LoopTransducer:
     zero: float = 0.0  # Pa at 4 mA
 
     def current(self, volts: float) -> float:
+        """Loop current [A] for the voltage across the shunt [V]."""
         return volts / self.shunt
 
     def to_si(self, volts: float) -> float:
+        """Voltage across the shunt [V] to pressure [Pa gauge]: ``zero`` at 4 mA, ``full_scale`` at 20 mA."""
         i = volts / self.shunt
         return self.zero + (i - LOOP_CURRENT_MIN) / (LOOP_CURRENT_MAX - LOOP_CURRENT_MIN) * (self.full_scale - self.zero)
 
     def to_volts(self, pa: float) -> float:
+        """Pressure [Pa gauge] to the voltage across the shunt [V] (inverse of :meth:`to_si`)."""
         i = LOOP_CURRENT_MIN + (pa - self.zero) / (self.full_scale - self.zero) * (LOOP_CURRENT_MAX - LOOP_CURRENT_MIN)
         return i * self.shunt
 
     def fault(self, volts: float) -> bool:
+        """True when the loop current for ``volts`` [V] is outside 3.6 .. 21 mA (NAMUR NE43: broken wire or failed transducer)."""
         i = volts / self.shunt
         return not (LOOP_FAULT_LOW <= i <= LOOP_FAULT_HIGH)
 

@@ -166,6 +166,15 @@ class DeviceEmulator:
             self.u_applied = 0.0 if c.flags & (proto.CMD_FLAG_NEUTRAL | proto.CMD_FLAG_ESTOP) else dac_to_volts(c.dac_code)
 
     def tick(self, now: float | None = None) -> None:
+        """One device sample: serve pending commands and status requests, step the plant, send a sensor datagram.
+
+        Parameters
+        ----------
+        now : float, optional
+            Monotonic time [s] of the tick (None: ``time.monotonic()``); it drives the device watchdog.
+            The valve gets 0 V while the watchdog is tripped or the simulator has failed (then no
+            datagram is sent until it steps again).
+        """
         now = time.monotonic() if now is None else now
         with self.lock:
             self._drain(now)
@@ -217,6 +226,9 @@ class DeviceEmulator:
                 volts_to_counts(c.supply.to_volts(ps))]
 
     def status(self) -> dict:
+        """Device status for a status request: counters, flags, and the true state
+        (``x_v``, ``x_p`` [m], ``v_p`` [m/s], ``p1``, ``p2``, ``p_supply`` [Pa], ``t`` [s], ``u_applied`` [V]).
+        """
         y = self.sim.state
         return {"seq": self.seq, "t": self.sim.t, "u_applied": self.u_applied, "dac_code": self.last_code,
                 "flags": self.last_flags, "commands": self.commands, "rx_errors": self.rx_errors,
@@ -252,17 +264,20 @@ class DeviceEmulator:
                 nxt = now + self.dt
 
     def start(self) -> "DeviceEmulator":
+        """Run :meth:`run` in a daemon thread; returns the emulator."""
         self._thread = threading.Thread(target=self.run, name="device_emulator", daemon=True)
         self._thread.start()
         return self
 
     def stop(self) -> None:
+        """Stop the thread started by :meth:`start` (waits up to 2 s)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
 
     def close(self) -> None:
+        """Stop and close the UDP socket."""
         self.stop()
         self.sock.close()
 
@@ -309,6 +324,7 @@ def _float(text: str) -> float:
 
 
 def main(argv=None) -> int:
+    """Command line of the emulated DAQ unit (``device_emulator``)."""
     ap = OneLineParser(prog="device_emulator", description="Emulated DAQ unit for the hardware bridge (UDP).")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     ap.add_argument("--port", type=_port, default=49152, help="device UDP port: commands in, status requests (default 49152)")

@@ -204,18 +204,49 @@ def unpack_command(data: bytes, auth=None) -> CommandDatagram:
 
 
 def pack_status_request() -> bytes:
+    """Status request datagram (magic and protocol version, 5 bytes)."""
     return STATUS_REQUEST_MAGIC + bytes([VERSION])
 
 
 def is_status_request(data: bytes) -> bool:
+    """True when ``data`` is a status request of this protocol version."""
     return len(data) == 5 and data[:4] == STATUS_REQUEST_MAGIC and data[4] == VERSION
 
 
 def pack_status_reply(status: dict) -> bytes:
+    """Status reply datagram: magic, version, the status as JSON.
+
+    Parameters
+    ----------
+    status : dict
+        JSON-able status (SI units, as :meth:`~hydraulic_ros.drivers.emulator.DeviceEmulator.status`).
+
+    Returns
+    -------
+    bytes
+        The datagram.
+    """
     return STATUS_REPLY_MAGIC + bytes([VERSION]) + json.dumps(status).encode("utf-8")
 
 
 def unpack_status_reply(data: bytes) -> dict:
+    """Decode a status reply datagram.
+
+    Parameters
+    ----------
+    data : bytes
+        The received datagram.
+
+    Returns
+    -------
+    dict
+        The status (SI units).
+
+    Raises
+    ------
+    ProtocolError
+        If it is not a status reply, has another protocol version, or its body is not a JSON object.
+    """
     if len(data) < 5 or data[:4] != STATUS_REPLY_MAGIC:
         raise ProtocolError("not a status reply")
     if data[4] != VERSION:

@@ -50,6 +50,20 @@ FULL_SCALE = 10.0  # V, the valve's command range (+-), the ramp's end
 
 @dataclass
 class SafetyConfig:
+    """Limits of :class:`BridgeSafety`.
+
+    Attributes
+    ----------
+    watchdog_timeout : float
+        Longest time without a command before the valve gets 0 V [s].
+    soft_limit_min, soft_limit_max : float
+        Piston positions beyond which commands driving further into that end get 0 V [m].
+    sensor_timeout : float
+        Oldest sensor sample the soft limits may rely on [s].
+    ramp_in_time : float
+        Time over which commands ramp in after an activation [s] (0: at once).
+    """
+
     watchdog_timeout: float = 0.05  # s
     soft_limit_min: float = 0.002  # m, 2 mm above the bottom end
     soft_limit_max: float = 0.1504  # m, 2 mm below the top end of the 0.1524 m stroke
@@ -71,6 +85,23 @@ class SafetyConfig:
 
 
 class BridgeSafety:
+    """The command gate of the hardware bridge: the voltage [V] that may reach the valve.
+
+    Parameters
+    ----------
+    config : SafetyConfig, optional
+        Limits (None: a ``SafetyConfig`` of ``kwargs``), checked.
+    active : bool, optional
+        Start active (commands pass) rather than inactive.
+    **kwargs
+        ``SafetyConfig`` fields when ``config`` is None.
+
+    Raises
+    ------
+    ValueError
+        If the configuration is unusable (:meth:`SafetyConfig.check`).
+    """
+
     def __init__(self, config: SafetyConfig | None = None, active: bool = False, **kwargs):
         self.config = (config or SafetyConfig(**kwargs)).check()
         self._u = 0.0  # last accepted (finite) command
@@ -134,10 +165,12 @@ class BridgeSafety:
     # --- state ----------------------------------------------------------------
     @property
     def estopped(self) -> bool:
+        """True while the e-stop is latched (the valve gets 0 V)."""
         return self._estop
 
     @property
     def active(self) -> bool:
+        """True while the bridge is active (commands may pass)."""
         return self._active
 
     @property
@@ -146,6 +179,7 @@ class BridgeSafety:
         return self._reason
 
     def pop_events(self) -> list[str]:
+        """The queued override start/end log lines since the last call (and clear them)."""
         ev, self._events = self._events, []
         return ev
 

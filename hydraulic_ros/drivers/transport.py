@@ -81,9 +81,11 @@ class DaqDriver:
     stats: DriverStats
 
     def open(self) -> None:
+        """Open the link to the device."""
         raise NotImplementedError
 
     def close(self) -> None:
+        """Close the link to the device."""
         raise NotImplementedError
 
     def read_sample(self, timeout: float) -> DaqSample | None:
@@ -133,11 +135,30 @@ class UdpDaqDriver(DaqDriver):
         self.local_port = s.getsockname()[1]
 
     def close(self) -> None:
+        """Close the UDP socket (no-op when closed)."""
         if self._sock is not None:
             self._sock.close()
             self._sock = None
 
     def read_sample(self, timeout: float) -> DaqSample | None:
+        """Next calibrated sample from the device.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait [s].
+
+        Returns
+        -------
+        DaqSample or None
+            The sample (SI units), or None after ``timeout`` without one. Foreign, malformed, refused
+            and out-of-order datagrams are counted in ``stats`` and skipped.
+
+        Raises
+        ------
+        RuntimeError
+            If the driver is not open.
+        """
         if self._sock is None:
             raise RuntimeError("driver is not open")
         deadline = time.monotonic() + max(0.0, timeout)
@@ -198,6 +219,28 @@ class UdpDaqDriver(DaqDriver):
             self.stats.last_refusal = f"{kind}: {exc}"
 
     def write_command(self, volts: float, neutral: bool = False, estop: bool = False) -> float:
+        """Send a valve command.
+
+        Parameters
+        ----------
+        volts : float
+            Command [V], clamped to +-10 V and quantised to a DAC code; non-finite: 0 V, neutral.
+        neutral : bool, optional
+            Ask the device for 0 V (neutral flag).
+        estop : bool, optional
+            Set the e-stop flag (implies neutral).
+
+        Returns
+        -------
+        float
+            The voltage the device will output [V] (0 V when neutral). A failed send is recorded in
+            ``stats.last_error``.
+
+        Raises
+        ------
+        RuntimeError
+            If the driver is not open.
+        """
         if self._sock is None:
             raise RuntimeError("driver is not open")
         if not math.isfinite(volts):
