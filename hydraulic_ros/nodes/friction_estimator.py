@@ -121,6 +121,7 @@ class FrictionEstimatorNode(RawSensorInput, Node):
 
 
 def main(args=None):
+    """Entry point of the ``friction_estimator`` node; returns the exit code (2: cannot start)."""
     apply_realtime_from_env()
     return run_node(FrictionEstimatorNode, args)
 

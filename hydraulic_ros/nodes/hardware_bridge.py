@@ -112,6 +112,24 @@ PARAMS = ParamTable(
 
 
 def build_safety(v) -> tuple[SafetyConfig, bool]:
+    """Command safety of the bridge's parameters.
+
+    Parameters
+    ----------
+    v : mapping
+        Parameter values by name: ``SAFETY_NAMES`` (timeouts, ramp-in time [s], soft limits [m]) and
+        ``reset_reactivates``.
+
+    Returns
+    -------
+    tuple
+        (:class:`~hydraulic_ros.drivers.safety.SafetyConfig`, whether a reset reactivates).
+
+    Raises
+    ------
+    ValueError
+        One line: an unusable configuration, or ``reset_reactivates`` without ``ramp_in_time`` > 0 s.
+    """
     cfg = SafetyConfig(**{k: v[k] for k in SAFETY_NAMES}).check()
     if v["reset_reactivates"] and cfg.ramp_in_time <= 0:
         raise ValueError("reset_reactivates needs ramp_in_time > 0 s (a reset must never jump the valve to the "
@@ -120,6 +138,24 @@ def build_safety(v) -> tuple[SafetyConfig, bool]:
 
 
 def build_calibration(v) -> Calibration:
+    """Sensor calibration of the bridge's parameters.
+
+    Parameters
+    ----------
+    v : mapping
+        Parameter values by name: ``CALIBRATION_NAMES`` (LVDT gains [m/V] and offsets [m],
+        ``shunt_resistance`` [Ohm], ``pressure_full_scale`` [Pa]).
+
+    Returns
+    -------
+    Calibration
+        The calibration of the DAQ channels.
+
+    Raises
+    ------
+    ValueError
+        One line: a shunt that puts 20 mA above the 10 V ADC range, or a zero gain.
+    """
     if 20e-3 * v["shunt_resistance"] > 10.0:
         raise ValueError(f"parameter shunt_resistance: {v['shunt_resistance']:g} Ohm puts 20 mA above the 10 V ADC range; "
                          "allowed range 1..500 Ohm")
@@ -193,6 +229,7 @@ class HardwareBridge(LifecycleNode):
 
     # --- parameters (PARAMS) ----------------------------------------------------------
     def lifecycle_state(self) -> str:
+        """Current lifecycle state label (``"unconfigured"``, ``"inactive"``, ``"active"``, ...)."""
         return self._state_machine.current_state[1]
 
     def _writable(self, entry) -> str | None:
@@ -211,10 +248,14 @@ class HardwareBridge(LifecycleNode):
 
     @property
     def value(self):
+        """Current parameter values by name (SI units, as the parameter table)."""
         return self.params_binding.values
 
     # --- lifecycle --------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
+        """Lifecycle configure: load the DAQ key, open the driver, start the reader; sensors publish,
+        the valve stays at 0 V. Returns SUCCESS, or FAILURE (logged) when the key or the port fails.
+        """
         v = self.value
         key = None
         if not v["allow_unauthenticated"] and self._injected_driver is None:
@@ -247,6 +288,9 @@ class HardwareBridge(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
+        """Lifecycle activate: commands [V] pass the safety gate from now on. Returns SUCCESS, or FAILURE
+        when the safety refuses (e.g. latched e-stop, stale sensors).
+        """
         now = time.monotonic()
         with self._lock:
             ok, text = self.safety.activate(now)
@@ -260,6 +304,7 @@ class HardwareBridge(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Lifecycle deactivate: the valve is held at 0 V, sensors keep publishing. Returns SUCCESS."""
         now = time.monotonic()
         with self._lock:
             self._send(*self.safety.deactivate(now), now, force=True)
@@ -292,15 +337,18 @@ class HardwareBridge(LifecycleNode):
             self.sensors = None
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Lifecycle cleanup: close the transport (back to unconfigured). Returns SUCCESS."""
         self._close_transport()
         self.get_logger().info("unconfigured: transport closed")
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
+        """Lifecycle shutdown: close the transport. Returns SUCCESS."""
         self._close_transport()
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state) -> TransitionCallbackReturn:
+        """Lifecycle error: valve at 0 V, transport closed (unconfigured). Returns SUCCESS."""
         self._close_transport()
         self.get_logger().error("error: valve at 0 V, transport closed (unconfigured)")
         return TransitionCallbackReturn.SUCCESS
@@ -413,11 +461,13 @@ class HardwareBridge(LifecycleNode):
 
     # --- shutdown ---------------------------------------------------------------------
     def destroy_node(self):
+        """Close the transport, then destroy the node; returns what rclpy's ``destroy_node`` returns."""
         self._close_transport()
         return super().destroy_node()
 
 
 def main(args=None):
+    """Entry point of the ``hardware_bridge`` node; returns the exit code (2: cannot start)."""
     apply_realtime_from_env()
     return run_node(HardwareBridge, args)
 

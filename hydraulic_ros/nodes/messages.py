@@ -15,10 +15,12 @@ from .qos import STREAM_QOS
 
 # --- time -------------------------------------------------------------------------
 def stamp_to_float(stamp: TimeMsg) -> float:
+    """Time of a ``builtin_interfaces/Time`` message [s]."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
 def float_to_stamp(t: float) -> TimeMsg:
+    """``builtin_interfaces/Time`` message of a time [s] (rounded to the nanosecond)."""
     ns = int(round(t * 1e9))
     return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -105,6 +107,7 @@ class SensorSamplePublisher:
         self._ps = SerializedTemplate(make_pressure(0.0, S[0], "supply"), S[:1])
 
     def publishers(self) -> list:
+        """The publishers created (joint state, chamber pressures, supply pressure if published)."""
         return [p for p in (self.pub_joint, self.pub_p1, self.pub_p2, self.pub_ps) if p is not None]
 
     def publish(self, sec: int, nanosec: int, x_p: float, x_v: float, p1: float, p2: float,
@@ -131,6 +134,23 @@ class SampleAssembler:
         self.parts: OrderedDict = OrderedDict()
 
     def add(self, kind: str, key, value):
+        """Add one message's value to the sample it belongs to.
+
+        Parameters
+        ----------
+        kind : str
+            Which message it is (one of ``kinds``).
+        key : hashable
+            The sample's identity, e.g. its header stamp.
+        value : object
+            The message's value (SI units, e.g. a pressure [Pa]).
+
+        Returns
+        -------
+        dict or None
+            ``{kind: value}`` of the sample once every kind has arrived (it and older samples are then
+            dropped), else None.
+        """
         d = self.parts.get(key)
         if d is None:
             d = self.parts[key] = {}

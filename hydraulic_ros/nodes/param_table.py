@@ -89,6 +89,7 @@ class Param:
     unconfigured_only: bool = False
 
     def range_text(self) -> str:
+        """Allowed values as text for error messages, e.g. ``"> 0 and <= 1000 Hz"`` or ``"one of a, b"``."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.low is None and self.high is None:
@@ -197,6 +198,18 @@ class Binding:
         return candidate, {g: self.builders[g](candidate) for g in sorted(groups)}
 
     def on_set(self, params) -> SetParametersResult:
+        """Check parameter callback: refuse a change that fails its range or its builder.
+
+        Parameters
+        ----------
+        params : list of rclpy.parameter.Parameter
+            The parameters being set.
+
+        Returns
+        -------
+        rcl_interfaces.msg.SetParametersResult
+            Successful, or not with a one-line reason naming the parameter.
+        """
         changes, reason = self._changes(params)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
@@ -207,6 +220,13 @@ class Binding:
         return SetParametersResult(successful=True)
 
     def post_set(self, params) -> None:
+        """Apply callback: store accepted changes, rebuild their groups, hand them to ``apply`` and log them.
+
+        Parameters
+        ----------
+        params : list of rclpy.parameter.Parameter
+            The parameters that were set.
+        """
         changes, _ = self._changes(params)
         if not changes:
             return
@@ -242,9 +262,24 @@ class ParamTable:
         return name in self._by_name
 
     def get(self, name: str) -> Param | None:
+        """The table entry named ``name``, or None."""
         return self._by_name.get(name)
 
     def names(self, *, writable: bool | None = None, rebuild: str | None = None) -> tuple[str, ...]:
+        """Names of the entries, in table order.
+
+        Parameters
+        ----------
+        writable : bool, optional
+            True: only writable entries; False: only read-only ones; None: all.
+        rebuild : str, optional
+            Only entries that rebuild this group (None: any).
+
+        Returns
+        -------
+        tuple of str
+            The parameter names.
+        """
         return tuple(e.name for e in self.entries
                      if (writable is None or writable != e.read_only) and (rebuild is None or e.rebuild == rebuild))
 

@@ -264,6 +264,7 @@ class PlantSim(Node):
 
     # --- parameters (PARAMS) -------------------------------------------------------------
     def value(self, name: str):
+        """Current value of parameter ``name`` (SI units, as the parameter table)."""
         return self.params_binding.values[name]
 
     def _apply(self, changes, built) -> None:
@@ -499,6 +500,9 @@ class PlantSim(Node):
         return self.u
 
     def statistics(self) -> dict:
+        """Run statistics: samples published, ``duration_s`` [s], ``missed_cycles``, ``rate_hz`` [Hz],
+        ``latency_ns`` and ``pub_ns`` arrays [ns], ``period_s`` [s], ``commands`` received.
+        """
         n = min(self.k, self._pub_ns.size)
         lat = self._lat_ns[:n]
         pub = self._pub_ns[:n]
@@ -525,6 +529,7 @@ class PlantSim(Node):
 
 
 def main(args=None):
+    """Entry point of the ``plant_sim`` node; returns the exit code (2: cannot start)."""
     apply_realtime_from_env()
     return run_node(PlantSim, args)
 

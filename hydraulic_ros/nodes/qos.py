@@ -132,6 +132,7 @@ class LatchedInput:
 
     @property
     def history_open(self) -> bool:
+        """True while the transient-local (history) subscription is open."""
         return self._late is not None
 
     def _on_live(self, msg) -> None:

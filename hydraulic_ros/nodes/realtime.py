@@ -67,6 +67,7 @@ class CpuWakeupLatency:
         self.release()
 
     def release(self) -> None:
+        """Withdraw the wake-up latency request [us] (close the device file); no-op when none is held."""
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None

@@ -62,6 +62,7 @@ def sine_sample(opts, t: float) -> tuple[float, float, float, float]:
 
 
 def build_parser() -> OneLineParser:
+    """Argument parser of the ``setpoint`` command (``step`` and ``sine``; positions [m], omega [rad/s], phase [rad], wait [s])."""
     ap = OneLineParser(prog="setpoint", description="Publish the piston setpoint on setpoint (m; /hydraulic/setpoint "
                        "unless --ros-args -r __ns:=/OTHER).")
     ap.add_argument("--wait", type=float, default=15.0, help="seconds to wait for a subscriber / joint state (default 15)")
@@ -113,6 +114,7 @@ def _check(opts, stroke: float) -> str | None:
 
 
 def main(args=None) -> int:
+    """Entry point of the ``setpoint`` command; returns the exit code."""
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else ["setpoint", *args])

@@ -140,10 +140,48 @@ def estimator_params(rate_name: str) -> tuple[Param, ...]:
 
 
 def build_gains(v) -> SlidingModeGains:
+    """Validated sliding-mode gains of the node's parameters.
+
+    Parameters
+    ----------
+    v : mapping
+        Parameter values by name: the ``SlidingModeGains`` fields (``lambda1`` [1/s],
+        ``lambda2`` [1/s^2], ``eta``, ``uncertainty_bound`` [m/s^3], ``eps`` [m/s^2], ``switching_law``).
+
+    Returns
+    -------
+    SlidingModeGains
+        The gains.
+
+    Raises
+    ------
+    GainError
+        If the gains are invalid.
+    """
     return SlidingModeGains(**{f.name: v[f.name] for f in dataclasses.fields(SlidingModeGains)}).validate()
 
 
 def build_estimator_config(v, rate_name: str = "control_rate"):
+    """Estimator configuration array of the node's parameters.
+
+    Parameters
+    ----------
+    v : mapping
+        Parameter values by name: ``velocity_estimator``, ``observer_bandwidth`` [rad/s],
+        ``velocity_filter_time_constant`` [s], ``mass`` [kg] and the rate.
+    rate_name : str, optional
+        Name of the sample-rate parameter [Hz]; the estimator steps at ``1 / rate`` [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        See :func:`~hydraulic_ros.control.estimators.estimator_config`.
+
+    Raises
+    ------
+    ValueError
+        If the velocity estimator is unknown.
+    """
     return estimator_config(v["velocity_estimator"], v["observer_bandwidth"], v["velocity_filter_time_constant"],
                             v["mass"], 1.0 / v[rate_name])
 
@@ -315,6 +353,7 @@ class SmcController(RawSensorInput, Node):
 
     @property
     def traj_timeout(self) -> float:
+        """Setpoint trajectory timeout [s] (parameter ``setpoint_trajectory_timeout``)."""
         return self.params_binding.values["setpoint_trajectory_timeout"]
 
     def _start_stale_check(self) -> None:
@@ -480,6 +519,7 @@ class SmcController(RawSensorInput, Node):
 
 
 def main(args=None):
+    """Entry point of the ``smc_controller`` node; returns the exit code (2: cannot start)."""
     apply_realtime_from_env()
     return run_node(SmcController, args)
 

@@ -48,6 +48,7 @@ class _PackageWarningsToRosLog(logging.Handler):
         self.name = name
 
     def emit(self, record):
+        """Log the record's message as a ROS warning of the node (never raises)."""
         try:
             rclpy.logging.get_logger(self.name).warning(record.getMessage())
         except Exception:  # noqa: BLE001 - a warning must never end the node
