@@ -43,6 +43,21 @@ def _rtf_single(params, gains, ref, duration: float, reps: int) -> tuple[float, 
 
 
 def bench_sim(duration: float = 10.0, batch: int = 64) -> dict:
+    """Benchmark of the simulator: single runs (default and stiff plant), a parameter batch and the Radau reference.
+
+    Parameters
+    ----------
+    duration : float, optional
+        Simulated time of each run [s].
+    batch : int, optional
+        Number of plant variants of the batch run.
+
+    Returns
+    -------
+    dict
+        Wall times [s], real-time factors [1], substeps per 1 ms control step, and the simulator's
+        position [m] and pressure [Pa] RMS differences from Radau (progress lines go to stderr).
+    """
     from ..model.parameters import load_parameters
     from ..sim.closed_loop import simulate_batch, simulate_closed_loop
     from ..sim.reference import reference_closed_loop

@@ -36,6 +36,7 @@ def bench_echo():
 
 
 def main(args=None) -> int:
+    """Entry point of the echo node of the loop benchmark; returns the exit code."""
     from ..nodes.realtime import apply_realtime_from_env
     from ..nodes.spin import run_node
 

@@ -125,14 +125,17 @@ class DiagnosticsTap:
                                           lambda m: self.u.append((time.monotonic(), m.data)), 10)
 
     def spin(self, seconds: float) -> None:
+        """Spin the tap's executor for ``seconds`` [s] of wall time."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.01)
 
     def overruns(self) -> dict:
+        """The controller's overrun counters from its last diagnostics message (-1: not received)."""
         return {k: int(self.last.get(k, -1)) for k in ("late_cycles", "skipped_cycles", "stale_cycles")}
 
     def close(self) -> None:
+        """Shut down the tap's executor, node and context."""
         self.ex.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()

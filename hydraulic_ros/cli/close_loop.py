@@ -109,6 +109,9 @@ class CycleResult:
         return 1.0 - self.after["sine"]["rms_error_m"] / self.before["sine"]["rms_error_m"]
 
     def to_json(self) -> dict:
+        """JSON-able cycle: effect, verdict, loaded/refused parameters, tracking errors before and after
+        [m], the sine RMS drop [1], files and the wall time [s].
+        """
         flat = lambda m: {"rms_error_m": m["sine"]["rms_error_m"], "max_error_m": m["sine"]["max_error_m"],  # noqa: E731
                           "step": m["step"]}
         return {"effect": self.effect, "hidden_in_plant_sim": self.hidden, "verdict": self.verdict,
@@ -335,6 +338,18 @@ def _result(effect, hidden, verdict, loaded, not_loaded, refused, kept, before_r
 
 
 def summary_lines(res: CycleResult) -> list[str]:
+    """Report lines of a close-the-loop cycle.
+
+    Parameters
+    ----------
+    res : CycleResult
+        The cycle.
+
+    Returns
+    -------
+    list of str
+        Effect, verdict, what was loaded or refused, and the sine and step errors before and after [mm].
+    """
     b, a = res.before["sine"], res.after["sine"]
     lines = [f"effect hidden in plant_sim: {res.effect} {res.hidden or ''}".rstrip(),
              f"diagnosis verdict: {res.verdict.get('effect')}: {res.verdict.get('statement', '')[:160]}",

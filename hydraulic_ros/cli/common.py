@@ -12,6 +12,18 @@ from ..jsonio import dumps, to_jsonable  # noqa: F401 - re-exported
 
 
 def positive_float(name: str):
+    """An argparse ``type`` that accepts a finite number > 0.
+
+    Parameters
+    ----------
+    name : str
+        Option name for the error message, e.g. ``"--duration"``.
+
+    Returns
+    -------
+    callable
+        ``conv(text) -> float``; raises ``argparse.ArgumentTypeError`` (one line) for anything else.
+    """
     def conv(text: str) -> float:
         try:
             v = float(text)
@@ -24,6 +36,7 @@ def positive_float(name: str):
 
 
 def print_json(obj) -> None:
+    """Print ``obj`` as JSON on stdout (the package's JSON style: :func:`~hydraulic_ros.jsonio.dumps`)."""
     print(dumps(obj))
 
 
@@ -35,6 +48,7 @@ class _PrefixedWarnings(logging.Handler):
         self.prog = prog
 
     def emit(self, record):
+        """Print the record as ``PROG: warning: ...`` on stderr (never raises)."""
         try:
             print(f"{self.prog}: warning: {record.getMessage()}", file=sys.stderr, flush=True)
         except Exception:  # noqa: BLE001 - a warning must never end the command

@@ -32,6 +32,35 @@ def _gains_dict(g) -> dict:
 
 def build_report(params, with_robustness: bool = True, start: float = tr.STEP_START, step: float = tr.STEP_SIZE,
                  duration: float = 5.0, tolerance_scale: float = 1.0) -> tuple[dict, dict]:
+    """The demo's figures: thesis and 1 kHz gains on the step and the sine, chattering, the
+    proportional baseline, passivity, and the robustness table.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        Plant (true plant and controller model).
+    with_robustness : bool, optional
+        Also run the robustness cases (sigma1 x stiction scale).
+    start : float, optional
+        Step start position [m].
+    step : float, optional
+        Step size [m].
+    duration : float, optional
+        Step run length [s].
+    tolerance_scale : float, optional
+        Factor on the simulator's rtol and atol (1: its defaults).
+
+    Returns
+    -------
+    tuple of dict
+        (report: metrics in SI units, settling times [s], errors [m], TV(u) [V/s]; runs: the
+        :class:`~hydraulic_ros.sim.closed_loop.SimResult` of ``step``, ``sine``, ``thesis_step``).
+
+    Raises
+    ------
+    IntegrationError
+        If a run cannot meet the simulator's tolerance.
+    """
     runs = {}
     tol = None if tolerance_scale == 1.0 else (RTOL * tolerance_scale, ATOL * tolerance_scale)
     _progress("thesis gains at 1 kHz (eta 1e4, eps 0.1): step")
@@ -72,6 +101,7 @@ def build_report(params, with_robustness: bool = True, start: float = tr.STEP_ST
 
 
 def print_table(report: dict) -> None:
+    """Print the report of :func:`build_report` as a table (errors in mm, times in s, TV(u) in V/s)."""
     s, si, c = report["step"], report["sine"], report["chattering"]
     print("20 mm step (lambda1 8, lambda2 32, eta 1e4, eps 1.0, 1 kHz):")
     print(f"  settling (2 %) {s['settling_time_s']:.3f} s, overshoot {s['overshoot_pct']:.2f} %, "
@@ -111,6 +141,7 @@ def print_table(report: dict) -> None:
 
 
 def main_impl(argv=None) -> int:
+    """The ``hydraulic-demo`` command (argparse); errors raise, :func:`main` turns them into one line."""
     ap = OneLineParser(prog="hydraulic-demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON")
     ap.add_argument("--plots", metavar="DIR", help="write thesis-style figures (PNG) into DIR")
@@ -190,6 +221,7 @@ def _close_the_loop(args) -> int:
 
 
 def main(argv=None) -> int:
+    """Entry point of ``hydraulic-demo``; returns the exit code."""
     return run_cli(main_impl, argv, prog="hydraulic-demo")
 
 

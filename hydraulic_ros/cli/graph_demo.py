@@ -261,11 +261,13 @@ class LockstepGraph:
 
     # spinning
     def spin_for(self, s: float) -> None:
+        """Spin the graph's executor for ``s`` [s] of wall time."""
         end = time.monotonic() + s
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.005)
 
     def spin_until(self, pred, timeout: float) -> bool:
+        """Spin until ``pred()`` is true or ``timeout`` [s] of wall time passed; returns the last ``pred()``."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if pred():
@@ -279,16 +281,33 @@ class LockstepGraph:
         return node if node.startswith("/") else f"{self.namespace}/{node}"
 
     def set_param(self, node: str, name: str, value):
+        """Set one parameter of a graph node (e.g. ``"plant_sim"``); returns (successful, reason)."""
         from .param import set_parameters
 
         return set_parameters(self.node, self.node_name(node), {name: value}, timeout=10.0, executor=self.ex)[0]
 
     def get_param(self, node: str, name: str):
+        """Value of one parameter of a graph node (SI units, as its parameter table)."""
         from .param import get_parameters
 
         return get_parameters(self.node, self.node_name(node), [name], timeout=10.0, executor=self.ex)[name]
 
     def run_to(self, t_end: float, dt: float = 1e-3) -> None:
+        """Run the lockstep graph to simulated time ``t_end``.
+
+        Parameters
+        ----------
+        t_end : float
+            Simulated end time [s] (``plant_sim``'s ``run_until``).
+        dt : float, optional
+            Sample interval [s]; the run is done when the diagnostics of the last sample before
+            ``t_end`` arrived.
+
+        Raises
+        ------
+        GraphError
+            If ``plant_sim`` refuses ``run_until`` or the run stalls.
+        """
         ok, reason = self.set_param("plant_sim", "run_until", float(t_end))
         if not ok:
             raise GraphError(f"plant_sim refused run_until: {reason}")
@@ -335,6 +354,27 @@ class LockstepGraph:
                          + (f": {out[-1]}" if out else " (it printed nothing; logs in the log folder)"))
 
     def setpoint(self, args, sim_time: bool = False, wait: bool = True):
+        """Start the ``setpoint`` command in the graph's namespace.
+
+        Parameters
+        ----------
+        args : list of str
+            Its arguments, e.g. ``["step", "--target", "0.07"]`` (positions [m]).
+        sim_time : bool, optional
+            Run it on simulated time (``use_sim_time``).
+        wait : bool, optional
+            Wait up to 30 s for it to end.
+
+        Returns
+        -------
+        ChildProcess
+            The process.
+
+        Raises
+        ------
+        GraphError
+            If it was waited for and failed (with its last output line).
+        """
         p = start_module("hydraulic_ros.nodes.setpoint", args=args, params={"use_sim_time": True} if sim_time else None,
                          namespace=self.namespace, log_dir=self.log_dir, name="setpoint", die_with_parent_=True,
                          env=self._env)
@@ -400,6 +440,7 @@ class LockstepGraph:
         return rec
 
     def close(self) -> dict:
+        """Stop the graph's processes and shut down the local node; returns their exit codes by name."""
         codes = stop_all(self.procs)
         self._latency.release()
         try:
@@ -518,6 +559,7 @@ def _write_outputs(out_dir, t, x, sp, u, step_duration, offset) -> None:
 
 
 def main(args=None) -> int:
+    """Entry point of ``hydraulic-graph-demo``: run the lockstep graph demo, print its metrics as JSON."""
     import json
 
     ap = OneLineParser(prog="hydraulic-graph-demo")

@@ -86,6 +86,7 @@ def graph_nodes(a: dict) -> list[tuple[str, list[str], dict]]:
 
 
 def main(args=None) -> int:
+    """Entry point of ``hydraulic-launch``: start the node graph like ``hydraulic_graph.launch.py``."""
     ap = OneLineParser(prog="hydraulic-launch", description="start plant_sim (or hardware_bridge), friction_estimator "
                        "and smc_controller, as ros2 launch hydraulic_ros hydraulic_graph.launch.py does")
     ap.add_argument("arguments", nargs="*", metavar="name:=value",

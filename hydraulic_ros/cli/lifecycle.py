@@ -70,6 +70,7 @@ def lifecycle_nodes(node, wait: float = 1.0) -> list[str]:
 
 
 def main(args=None) -> int:
+    """Entry point of ``hydraulic-lifecycle``: get and change lifecycle states (as ``ros2 lifecycle``)."""
     ap = OneLineParser(prog="hydraulic-lifecycle", description="get and change lifecycle states (as ros2 lifecycle)")
     ap.add_argument("--timeout", type=float, default=5.0)
     sub = ap.add_subparsers(dest="cmd", required=True)

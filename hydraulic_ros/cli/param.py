@@ -76,6 +76,23 @@ def resolve_node_name(node, name: str, timeout: float = 2.0) -> str:
 
 
 def to_parameter_value(value):
+    """``rcl_interfaces/ParameterValue`` of a Python value.
+
+    Parameters
+    ----------
+    value : bool, int, float or str
+        The value (SI units for physical parameters).
+
+    Returns
+    -------
+    rcl_interfaces.msg.ParameterValue
+        The message, typed after ``value``.
+
+    Raises
+    ------
+    TypeError
+        For any other type.
+    """
     from rcl_interfaces.msg import ParameterType, ParameterValue
 
     v = ParameterValue()
@@ -93,6 +110,7 @@ def to_parameter_value(value):
 
 
 def from_parameter_value(v):
+    """Python value of an ``rcl_interfaces/ParameterValue`` (a list for arrays, None when not set)."""
     from rcl_interfaces.msg import ParameterType as T
 
     return {T.PARAMETER_BOOL: lambda: v.bool_value, T.PARAMETER_INTEGER: lambda: v.integer_value,
@@ -102,6 +120,35 @@ def from_parameter_value(v):
 
 
 def call_service(node, target, srv_type, srv_name, request, timeout, executor):
+    """Call a node's parameter service and wait for the answer.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node called.
+    srv_type : type
+        Service type, e.g. ``rcl_interfaces.srv.GetParameters``.
+    srv_name : str
+        Service name relative to ``target``.
+    request : object
+        The request.
+    timeout : float
+        Longest wait for the service and for the answer [s].
+    executor : rclpy.executors.Executor or None
+        Executor to spin while waiting (None: the node alone).
+
+    Returns
+    -------
+    object
+        The response.
+
+    Raises
+    ------
+    TimeoutError
+        If the service does not appear or does not answer within ``timeout``.
+    """
     cli = _client(node, target, srv_type, srv_name, timeout, executor)
     try:
         return _wait(node, cli.call_async(request), timeout, executor)
@@ -110,6 +157,31 @@ def call_service(node, target, srv_type, srv_name, request, timeout, executor):
 
 
 def get_parameters(node, target: str, names, timeout: float = 5.0, executor=None) -> dict:
+    """Values of parameters of a running node.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node asked.
+    names : sequence of str
+        Parameter names.
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+
+    Returns
+    -------
+    dict
+        Name -> value (SI units, as the node's parameter table; None: not set).
+
+    Raises
+    ------
+    TimeoutError
+        If the node does not answer within ``timeout``.
+    """
     from rcl_interfaces.srv import GetParameters
 
     res = call_service(node, target, GetParameters, "get_parameters", GetParameters.Request(names=list(names)), timeout, executor)
@@ -117,6 +189,7 @@ def get_parameters(node, target: str, names, timeout: float = 5.0, executor=None
 
 
 def list_parameters(node, target: str, timeout: float = 5.0, executor=None) -> list[str]:
+    """Sorted parameter names of a running node (``target``; waits up to ``timeout`` [s], then TimeoutError)."""
     from rcl_interfaces.srv import ListParameters
 
     res = call_service(node, target, ListParameters, "list_parameters", ListParameters.Request(), timeout, executor)
@@ -164,6 +237,7 @@ def load_parameter_file(node, target: str, path: str, timeout: float = 5.0, exec
 
 
 def parse_value(text: str):
+    """A command-line parameter value: YAML bool, int, float or string (anything else: the text itself)."""
     import yaml
 
     try:
@@ -174,6 +248,7 @@ def parse_value(text: str):
 
 
 def main(args=None) -> int:
+    """Entry point of ``hydraulic-param``: list, get, set and load parameters of a running node."""
     ap = OneLineParser(prog="hydraulic-param", description="list/get/set/load ROS parameters of a running node")
     ap.add_argument("--timeout", type=float, default=5.0)
     sub = ap.add_subparsers(dest="cmd", required=True)

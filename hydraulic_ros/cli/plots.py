@@ -37,6 +37,20 @@ def _figure_for(run, title: str, path: str) -> str:
 
 
 def draw_demo_plots(runs: dict, out_dir: str) -> list[str]:
+    """Thesis-style figures of the demo runs.
+
+    Parameters
+    ----------
+    runs : dict
+        Name -> :class:`~hydraulic_ros.sim.closed_loop.SimResult` (``step``, ``sine``, ``thesis_step``, ...).
+    out_dir : str
+        Directory of the PNG files.
+
+    Returns
+    -------
+    list of str
+        Paths of the figures written (position [mm], command [V], ... over time [s]).
+    """
     files = []
     titles = {
         "step": "20 mm step, SMC boundary layer (eta 1e4, eps 1.0, 1 kHz) - cf. thesis fig. 7.5-7.8",

@@ -81,10 +81,12 @@ class ChildProcess:
 
     @property
     def pid(self) -> int:
+        """Process id."""
         return self.proc.pid
 
     @property
     def returncode(self) -> int | None:
+        """Exit code, or None while running."""
         return self.proc.poll()
 
     def output(self) -> str:
@@ -108,12 +110,27 @@ class ChildProcess:
         return False
 
     def wait(self, timeout: float) -> int | None:
+        """Wait up to ``timeout`` [s] for the process; its exit code, or None if it still runs."""
         try:
             return self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             return None
 
     def stop(self, sig=signal.SIGINT, timeout: float = 5.0) -> int | None:
+        """Stop the process and close its log file.
+
+        Parameters
+        ----------
+        sig : signal.Signals, optional
+            Signal sent first (default SIGINT).
+        timeout : float, optional
+            Wait [s] before it is killed.
+
+        Returns
+        -------
+        int or None
+            Its exit code.
+        """
         if self.proc.poll() is None:
             try:
                 self.proc.send_signal(sig)
