@@ -23,14 +23,46 @@ from numba import njit
 
 @njit(cache=True, error_model="numpy")
 def stribeck_g(v, alpha0, alpha1, v_s):
-    """Stribeck function g(v) = alpha0 + alpha1 exp(-(v/v_s)^2), eq. 4.16 / 5.6 [N]."""
+    """Stribeck function g(v) = alpha0 + alpha1 exp(-(v/v_s)^2), eq. 4.16 / 5.6 [N].
+
+    Parameters
+    ----------
+    v : float or numpy.ndarray
+        Piston velocity [m/s].
+    alpha0, alpha1 : float
+        Coulomb and Stribeck friction levels [N].
+    v_s : float
+        Stribeck velocity [m/s].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        g(v) [N].
+    """
     r = v / v_s
     return alpha0 + alpha1 * np.exp(-r * r)
 
 
 @njit(cache=True, error_model="numpy")
 def stribeck_map(v, alpha0, alpha1, alpha2, v_s):
-    """Steady-state LuGre friction eq. 5.12: g(v) sgn(v) + alpha2 v [N] (0 at v = 0)."""
+    """Steady-state LuGre friction eq. 5.12: g(v) sgn(v) + alpha2 v [N] (0 at v = 0).
+
+    Parameters
+    ----------
+    v : float
+        Piston velocity [m/s].
+    alpha0, alpha1 : float
+        Coulomb and Stribeck friction levels [N].
+    alpha2 : float
+        Viscous friction coefficient [N s/m].
+    v_s : float
+        Stribeck velocity [m/s].
+
+    Returns
+    -------
+    float
+        Steady-state friction force [N].
+    """
     s = 0.0
     if v > 0.0:
         s = 1.0
@@ -42,7 +74,26 @@ def stribeck_map(v, alpha0, alpha1, alpha2, v_s):
 @njit(cache=True, error_model="numpy")
 def lugre_z_step(z, v, dt, sigma0, g):
     """Advance the bristle state z over dt with v held (eq. 5.5), exactly:
-    ``z' = v - a z`` with ``a = sigma0 |v| / g``, so ``z(dt) = z_ss + (z - z_ss) e^{-a dt}``."""
+    ``z' = v - a z`` with ``a = sigma0 |v| / g``, so ``z(dt) = z_ss + (z - z_ss) e^{-a dt}``.
+
+    Parameters
+    ----------
+    z : float
+        Bristle deflection at the start [m].
+    v : float
+        Piston velocity, held over the step [m/s].
+    dt : float
+        Step length [s].
+    sigma0 : float
+        Bristle stiffness [N/m].
+    g : float
+        Stribeck function g(v) [N] (:func:`stribeck_g`).
+
+    Returns
+    -------
+    float
+        Bristle deflection after ``dt`` [m].
+    """
     a = sigma0 * abs(v) / g
     if a * dt < 1e-12:
         return z + v * dt
@@ -53,7 +104,28 @@ def lugre_z_step(z, v, dt, sigma0, g):
 @njit(cache=True, error_model="numpy")
 def lugre_force(z, v, sigma0, sigma1, alpha2, g):
     """LuGre force eq. 5.7: sigma0 z + sigma1 z' + alpha2 v, with z' from eq. 5.5.
-    Returns (force [N], z' [m/s])."""
+    Returns (force [N], z' [m/s]).
+
+    Parameters
+    ----------
+    z : float
+        Bristle deflection [m].
+    v : float
+        Piston velocity [m/s].
+    sigma0 : float
+        Bristle stiffness [N/m].
+    sigma1 : float
+        Bristle damping [N s/m].
+    alpha2 : float
+        Viscous friction coefficient [N s/m].
+    g : float
+        Stribeck function g(v) [N].
+
+    Returns
+    -------
+    tuple of float
+        (friction force [N], z' [m/s]).
+    """
     zdot = v - sigma0 * abs(v) * z / g
     return sigma0 * z + sigma1 * zdot + alpha2 * v, zdot
 

@@ -340,7 +340,23 @@ class PlantParameters:
 
 def default_config_path(name: str = "") -> str:
     """The package's default parameter file, or ``name`` (a path relative to ``config/``, e.g.
-    ``effects/load_spring.yaml``): source tree, or share/ of a ROS install."""
+    ``effects/load_spring.yaml``): source tree, or share/ of a ROS install.
+
+    Parameters
+    ----------
+    name : str, optional
+        File relative to ``config/`` (empty: ``DEFAULT_CONFIG_NAME``).
+
+    Returns
+    -------
+    str
+        Path of the first candidate that exists (source tree, installed share/, package data).
+
+    Raises
+    ------
+    ParameterError
+        If none exists (one line naming the places looked in).
+    """
     name = name or DEFAULT_CONFIG_NAME
     here = os.path.dirname(os.path.abspath(__file__))
     candidates = [os.path.join(here, "..", "..", "config", name)]
@@ -362,6 +378,21 @@ def read_parameter_file(path: str) -> dict:
 
     Accepts the ``NODE_OR_/**: ros__parameters: {...}`` layout (sections of all
     nodes merged, ``/**`` first) or a plain mapping of names to values.
+
+    Parameters
+    ----------
+    path : str
+        The YAML file.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value as written (SI units for the plant's parameters).
+
+    Raises
+    ------
+    ParameterError
+        One line: the file is missing, is not valid YAML, or is not a mapping of that layout.
     """
     import yaml
 
@@ -403,7 +434,23 @@ def _flatten(d: dict, prefix: str = "") -> dict:
 
 def load_parameters(path: str | None = None) -> PlantParameters:
     """Load and validate the plant parameters of a ROS parameter file
-    (``None``: the package default)."""
+    (``None``: the package default).
+
+    Parameters
+    ----------
+    path : str, optional
+        ROS parameter file (None: :func:`default_config_path`).
+
+    Returns
+    -------
+    PlantParameters
+        The validated parameters (SI units).
+
+    Raises
+    ------
+    ParameterError
+        One line naming the file and the parameter that is missing, unknown or out of range.
+    """
     path = path or default_config_path()
     return PlantParameters.from_dict(read_parameter_file(path), source=path)
 
@@ -411,7 +458,18 @@ def load_parameters(path: str | None = None) -> PlantParameters:
 def yaml_float(v: float) -> str:
     """A float as YAML reads it back as a float, in YAML 1.1 (PyYAML) as in 1.2 (ROS): the shortest
     round-trip digits with a decimal point in the mantissa and a signed exponent (``1.0e-12``,
-    ``1.816e+06``; PyYAML reads ``1e-12`` and ``1.816e6`` as strings)."""
+    ``1.816e+06``; PyYAML reads ``1e-12`` and ``1.816e6`` as strings).
+
+    Parameters
+    ----------
+    v : float
+        The value (any unit).
+
+    Returns
+    -------
+    str
+        Its YAML text (``.nan``, ``.inf``, ``-.inf`` for non-finite values).
+    """
     v = float(v)
     if not math.isfinite(v):
         return ".nan" if math.isnan(v) else (".inf" if v > 0 else "-.inf")
@@ -428,7 +486,21 @@ def yaml_float(v: float) -> str:
 def write_parameter_file(path: str, values: Mapping[str, float], node: str = "/**", comments: Mapping[str, str] | None = None,
                          header: str = "") -> None:
     """Write ``values`` as a ROS parameter file the nodes load with ``--params-file`` (floats via
-    :func:`yaml_float`; ``header``: comment lines at the top)."""
+    :func:`yaml_float`; ``header``: comment lines at the top).
+
+    Parameters
+    ----------
+    path : str
+        File to write.
+    values : mapping of str to float
+        Parameter name -> value (SI units; bools and strings are written as such).
+    node : str, optional
+        Node section, ``/**``: every node.
+    comments : mapping of str to str, optional
+        Parameter name -> end-of-line comment.
+    header : str, optional
+        Comment lines at the top.
+    """
     comments = comments or {}
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] + [f"{node}:", "  ros__parameters:"]
     for k, v in values.items():

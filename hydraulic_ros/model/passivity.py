@@ -63,19 +63,54 @@ class PassivityCheck:
 
 
 def passivity_bound(alpha0: float, alpha1: float, alpha2: float) -> float:
-    """Largest passive bristle damping alpha2 alpha0 / alpha1 [N s/m] (inf without a Stribeck drop)."""
+    """Largest passive bristle damping alpha2 alpha0 / alpha1 [N s/m] (inf without a Stribeck drop).
+
+    Parameters
+    ----------
+    alpha0, alpha1 : float
+        Coulomb and Stribeck friction levels [N].
+    alpha2 : float
+        Viscous friction coefficient [N s/m].
+
+    Returns
+    -------
+    float
+        The bound [N s/m].
+    """
     if alpha1 <= 0.0:
         return float("inf")
     return alpha2 * alpha0 / alpha1
 
 
 def passivity(params) -> PassivityCheck:
-    """The passivity check of a parameter set (anything indexable by parameter name)."""
+    """The passivity check of a parameter set (anything indexable by parameter name).
+
+    Parameters
+    ----------
+    params : mapping
+        ``sigma1`` [N s/m], ``alpha0``, ``alpha1`` [N], ``alpha2`` [N s/m].
+
+    Returns
+    -------
+    PassivityCheck
+        sigma1 against the bound.
+    """
     return PassivityCheck(float(params["sigma1"]), passivity_bound(params["alpha0"], params["alpha1"], params["alpha2"]))
 
 
 def check_passivity(params) -> PassivityCheck:
-    """Warn (one log line, once per distinct friction set) when ``params`` leave the passivity region."""
+    """Warn (one log line, once per distinct friction set) when ``params`` leave the passivity region.
+
+    Parameters
+    ----------
+    params : mapping
+        ``sigma1`` [N s/m], ``alpha0``, ``alpha1`` [N], ``alpha2`` [N s/m].
+
+    Returns
+    -------
+    PassivityCheck
+        sigma1 against the bound.
+    """
     c = passivity(params)
     if not c.passive:
         key = (float(params["alpha0"]), float(params["alpha1"]), float(params["alpha2"]), c.sigma1)

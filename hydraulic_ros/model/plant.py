@@ -45,20 +45,59 @@ P_ATM = 101325.0
 
 @njit(cache=True, error_model="numpy")
 def orifice_root(d, dP0):
-    """``r(d) = d/(d^2+dP0^2)^(1/4) ~ sign(d) sqrt(|d|)`` (docs/design/plant_model.md)."""
+    """``r(d) = d/(d^2+dP0^2)^(1/4) ~ sign(d) sqrt(|d|)`` (docs/design/plant_model.md).
+
+    Parameters
+    ----------
+    d : float
+        Pressure drop [Pa].
+    dP0 : float
+        Regularisation pressure [Pa].
+
+    Returns
+    -------
+    float
+        r(d) [sqrt(Pa)].
+    """
     return d / np.sqrt(np.sqrt(d * d + dP0 * dP0))
 
 
 @njit(cache=True, error_model="numpy")
 def orifice_root_slope(d, dP0):
-    """dr/dd = (d^2/2 + dP0^2) / (d^2 + dP0^2)^(5/4)."""
+    """dr/dd = (d^2/2 + dP0^2) / (d^2 + dP0^2)^(5/4).
+
+    Parameters
+    ----------
+    d : float
+        Pressure drop [Pa].
+    dP0 : float
+        Regularisation pressure [Pa].
+
+    Returns
+    -------
+    float
+        dr/dd [1/sqrt(Pa)].
+    """
     s = d * d + dP0 * dP0
     return (0.5 * d * d + dP0 * dP0) / (s * np.sqrt(np.sqrt(s)))
 
 
 @njit(cache=True, error_model="numpy")
 def effective_opening(xv, width):
-    """Spool opening past the overlap (deadband extension): (x_e, dx_e/dx_v)."""
+    """Spool opening past the overlap (deadband extension): (x_e, dx_e/dx_v).
+
+    Parameters
+    ----------
+    xv : float
+        Spool position in command units [V] (less the null bias).
+    width : float
+        Overlap (deadband) width [V]; <= 0: none.
+
+    Returns
+    -------
+    tuple of float
+        (x_e [V], dx_e/dx_v [1]).
+    """
     if width <= 0.0:
         return xv, 1.0
     if xv > width:
@@ -70,7 +109,20 @@ def effective_opening(xv, width):
 
 @njit(cache=True, error_model="numpy")
 def supply_pressure(t, P):
-    """Supply pressure at run time ``t`` [s]: Ps + A sin(2 pi f t + phase) (pump ripple extension)."""
+    """Supply pressure at run time ``t`` [s]: Ps + A sin(2 pi f t + phase) (pump ripple extension).
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    float
+        Supply pressure [Pa].
+    """
     ps = P[IDX_PS]
     if P[IDX_RIP_A] > 0.0:
         ps += P[IDX_RIP_A] * np.sin(2.0 * np.pi * P[IDX_RIP_F] * t + P[IDX_RIP_PH])
@@ -88,7 +140,24 @@ def underlap_flows(xv, p1, p2, P, t=0.0):
 
     (q2 out of chamber 2). Supply droop sags Ps by droop times the flow drawn through PA and PB,
     evaluated at the undrooped supply as in :func:`valve_flows`; its cross-slopes dq1/dp2 and
-    dq2/dp1 are not in the returned derivatives. At w = 0 this is :func:`valve_flows`' own law."""
+    dq2/dp1 are not in the returned derivatives. At w = 0 this is :func:`valve_flows`' own law.
+
+    Parameters
+    ----------
+    xv : float
+        Spool position [V].
+    p1, p2 : float
+        Pressures at the valve ports [Pa].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    t : float, optional
+        Run time [s] (supply ripple).
+
+    Returns
+    -------
+    tuple of float
+        (q1, q2 [m^3/s], dq1/dx_v, dq2/dx_v [m^3/(s V)], dq1/dp1, dq2/dp2 [m^3/(s Pa)]).
+    """
     w = P[IDX_UNDERLAP]
     cv = P[IDX_CV]
     cvn = cv * P[IDX_ASYM]
@@ -131,7 +200,24 @@ def valve_flows(xv, p1, p2, P, t=0.0):
     supply extensions (droop: the supply sags by droop * flow drawn; ripple, :func:`supply_pressure`).
     ``p1``, ``p2`` are the pressures at the valve's ports (the chambers' without a hose).
 
-    Returns (q1, q2, dq1/dx_v, dq2/dx_v, dq1/dp1, dq2/dp2)."""
+    Returns (q1, q2, dq1/dx_v, dq2/dx_v, dq1/dp1, dq2/dp2).
+
+    Parameters
+    ----------
+    xv : float
+        Spool position [V].
+    p1, p2 : float
+        Pressures at the valve ports [Pa].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    t : float, optional
+        Run time [s] (supply ripple).
+
+    Returns
+    -------
+    tuple of float
+        (q1, q2 [m^3/s], dq1/dx_v, dq2/dx_v [m^3/(s V)], dq1/dp1, dq2/dp2 [m^3/(s Pa)]).
+    """
     if P[IDX_UNDERLAP] > 0.0:
         return underlap_flows(xv, p1, p2, P, t)
     cv = P[IDX_CV]
@@ -178,7 +264,22 @@ def valve_flows(xv, p1, p2, P, t=0.0):
 def leak_flow(p1, p2, P, t=0.0):
     """Internal leak from chamber 1 to chamber 2 at run time ``t`` [s]: laminar c (p1 - p2) (c drifting
     as c + r t, floored at 0: thermal drift) plus turbulent c_t r(p1 - p2) (regularised square root).
-    Returns (q_leak, dq_leak/dp1)."""
+    Returns (q_leak, dq_leak/dp1).
+
+    Parameters
+    ----------
+    p1, p2 : float
+        Chamber pressures [Pa].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    t : float, optional
+        Run time [s] (leak drift).
+
+    Returns
+    -------
+    tuple of float
+        (q_leak [m^3/s], dq_leak/dp1 [m^3/(s Pa)]).
+    """
     d = p1 - p2
     c = P[IDX_LEAK]
     if P[IDX_LEAK_DRIFT] != 0.0:
@@ -193,7 +294,20 @@ def leak_flow(p1, p2, P, t=0.0):
 
 @njit(cache=True, error_model="numpy")
 def chamber_volumes(xp, P):
-    """V1 = Vd1 + A1 x_p, V2 = Vd2 + A2 (L - x_p), eq. 3.22/3.23 (floored at 1e-3 Vd)."""
+    """V1 = Vd1 + A1 x_p, V2 = Vd2 + A2 (L - x_p), eq. 3.22/3.23 (floored at 1e-3 Vd).
+
+    Parameters
+    ----------
+    xp : float
+        Piston position [m].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (V1, V2) [m^3].
+    """
     v1 = P[IDX_VD1] + P[IDX_AREA1] * xp
     v2 = P[IDX_VD2] + P[IDX_AREA2] * (P[IDX_L] - xp)
     v1 = max(v1, 1e-3 * P[IDX_VD1])
@@ -204,7 +318,22 @@ def chamber_volumes(xp, P):
 @njit(cache=True, error_model="numpy")
 def effective_bulk_modulus(p, P, t=0.0):
     """beta at run time ``t`` [s] (thermal drift: beta (1 + r t)), lowered by entrained air
-    (extension): 1/beta_e = 1/beta + a/(p + p_atm). Returns (beta_e, dbeta_e/dp)."""
+    (extension): 1/beta_e = 1/beta + a/(p + p_atm). Returns (beta_e, dbeta_e/dp).
+
+    Parameters
+    ----------
+    p : float
+        Chamber pressure [Pa gauge].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    t : float, optional
+        Run time [s] (drift).
+
+    Returns
+    -------
+    tuple of float
+        (beta_e [Pa], dbeta_e/dp [1]).
+    """
     beta = P[IDX_BETA]
     if P[IDX_BETA_DRIFT] != 0.0:
         beta = beta * (1.0 + P[IDX_BETA_DRIFT] * t)
@@ -225,7 +354,24 @@ def friction_scale(xp, vp, t, P):
     """Scale of alpha0, alpha1 (extensions) and its slope d/dx_p: along the stroke (gradient from
     mid-stroke plus a Gaussian bump of relative height h, centre c, full width at half height w),
     over run time (drift), and by the direction of motion (ratio for v < 0; it scales alpha2 too,
-    :func:`viscous_coefficient`). 1 in the reference."""
+    :func:`viscous_coefficient`). 1 in the reference.
+
+    Parameters
+    ----------
+    xp : float
+        Piston position [m].
+    vp : float
+        Piston velocity [m/s].
+    t : float
+        Run time [s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (scale [1], d scale/dx_p [1/m]); the scale is floored at 0.05.
+    """
     dx = xp - P[IDX_BUMP_X]
     w = P[IDX_BUMP_W]
     bump = P[IDX_BUMP_H] * np.exp(-FOUR_LN2 * dx * dx / (w * w))
@@ -241,7 +387,22 @@ def friction_scale(xp, vp, t, P):
 
 @njit(cache=True, error_model="numpy")
 def stop_force(xp, vp, P):
-    """End-stop force and its slopes (dF/dx, dF/dv)."""
+    """End-stop force and its slopes (dF/dx, dF/dv).
+
+    Parameters
+    ----------
+    xp : float
+        Piston position [m] (stops at 0 and at the stroke L).
+    vp : float
+        Piston velocity [m/s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (force [N], dF/dx [N/m], dF/dv [N s/m]); zeros inside the stroke.
+    """
     if xp < 0.0:
         return -P[IDX_KSTOP] * xp - P[IDX_CSTOP] * vp, -P[IDX_KSTOP], -P[IDX_CSTOP]
     if xp > P[IDX_L]:
@@ -252,7 +413,22 @@ def stop_force(xp, vp, P):
 @njit(cache=True, error_model="numpy")
 def viscous_coefficient(vp, P, t=0.0):
     """alpha2 at run time ``t`` [s] (thermal drift: alpha2 (1 + r t)), scaled by the direction ratio
-    moving down (extension)."""
+    moving down (extension).
+
+    Parameters
+    ----------
+    vp : float
+        Piston velocity [m/s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    t : float, optional
+        Run time [s] (drift).
+
+    Returns
+    -------
+    float
+        alpha2 [N s/m].
+    """
     a2 = P[IDX_A2F]
     if P[IDX_A2_DRIFT] != 0.0:
         a2 = a2 * (1.0 + P[IDX_A2_DRIFT] * t)
@@ -263,7 +439,20 @@ def viscous_coefficient(vp, P, t=0.0):
 def coulomb_level(p1, p2, P):
     """Coulomb friction before its scale (:func:`friction_scale`): alpha0 + c max(p1 + p2, 0) with the
     chamber pressures [Pa] (pressure-dependent seal friction; alpha0 when c = 0). Returns (level [N],
-    its slope d/dp1 = d/dp2 [N/Pa])."""
+    its slope d/dp1 = d/dp2 [N/Pa]).
+
+    Parameters
+    ----------
+    p1, p2 : float
+        Chamber pressures [Pa].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (level [N], slope [N/Pa]).
+    """
     c = P[IDX_FPRESS]
     if c == 0.0:
         return P[IDX_A0], 0.0
@@ -275,7 +464,28 @@ def coulomb_level(p1, p2, P):
 
 @njit(cache=True, error_model="numpy")
 def friction_force(vp, z, xp, p1, p2, t, P):
-    """LuGre force eq. 5.7 with z' of eq. 5.5 at chamber pressures p1, p2 [Pa]: (F_f, z', g)."""
+    """LuGre force eq. 5.7 with z' of eq. 5.5 at chamber pressures p1, p2 [Pa]: (F_f, z', g).
+
+    Parameters
+    ----------
+    vp : float
+        Piston velocity [m/s].
+    z : float
+        Bristle deflection [m].
+    xp : float
+        Piston position [m].
+    p1, p2 : float
+        Chamber pressures [Pa].
+    t : float
+        Run time [s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (F_f [N], z' [m/s], g [N]).
+    """
     sc, _ = friction_scale(xp, vp, t, P)
     a0, _ = coulomb_level(p1, p2, P)
     g = stribeck_g(vp, a0 * sc, P[IDX_A1F] * sc, P[IDX_VS])
@@ -286,7 +496,22 @@ def friction_force(vp, z, xp, p1, p2, t, P):
 @njit(cache=True, error_model="numpy")
 def friction_power(t, y, P):
     """Dissipation rate of the friction, F_f v - d/dt(sigma0 z^2/2) [W], at state y (>= 0 for all
-    motions only inside the passivity bound)."""
+    motions only inside the passivity bound).
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    y : numpy.ndarray
+        Plant state (layout of :func:`plant_layout`, SI units).
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    float
+        Dissipation rate [W].
+    """
     v = y[VP]
     z = y[Z]
     ff, zd, _ = friction_force(v, z, y[XP], y[P1], y[P2], t, P)
@@ -297,7 +522,18 @@ def friction_power(t, y, P):
 def load_coupling(P):
     """The compliant load (structural effect): (m_L [kg], k [N/m], c [N s/m]) with
     k = m_L (2 pi f)^2 and c = 2 zeta m_L (2 pi f) from ``load_mass``, ``load_frequency`` and
-    ``load_damping_ratio`` (m_L = 0: rigid)."""
+    ``load_damping_ratio`` (m_L = 0: rigid).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (m_L [kg], k [N/m], c [N s/m]).
+    """
     m_l = P[IDX_LOAD_M]
     w = 2.0 * np.pi * P[IDX_LOAD_F]
     return m_l, m_l * w * w, 2.0 * P[IDX_LOAD_Z] * m_l * w
@@ -306,7 +542,20 @@ def load_coupling(P):
 @njit(cache=True, error_model="numpy")
 def structural_states(P, n):
     """(hose present, compliant load present) for a state of length ``n``: the structural states
-    are carried only in the 11-state layout (:func:`plant_layout`)."""
+    are carried only in the 11-state layout (:func:`plant_layout`).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    n : int
+        Length of the state.
+
+    Returns
+    -------
+    tuple of bool
+        (hose, compliant load).
+    """
     if n <= N_STATE:
         return False, False
     return P[IDX_LINE_R] > 0.0, P[IDX_LOAD_M] > 0.0
@@ -315,7 +564,20 @@ def structural_states(P, n):
 @njit(cache=True, error_model="numpy")
 def pressure_sensor_slots(P, n):
     """State slots the pressure sensors read for a state of length ``n``: the valve ports (PP1, PP2)
-    behind a hose, else the chambers (P1, P2)."""
+    behind a hose, else the chambers (P1, P2).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    n : int
+        Length of the state.
+
+    Returns
+    -------
+    tuple of int
+        The two state indices (pressures [Pa]).
+    """
     line, _ = structural_states(P, n)
     return (PP1, PP2) if line else (P1, P2)
 
@@ -323,7 +585,22 @@ def pressure_sensor_slots(P, n):
 @njit(cache=True, error_model="numpy")
 def plant_rhs(t, y, u, P, dydt):
     """dy/dt of the plant for valve command ``u`` [V] (written into ``dydt``); ``y`` the 7-state
-    reference layout or the 11-state structural one (:func:`plant_layout`)."""
+    reference layout or the 11-state structural one (:func:`plant_layout`).
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    y : numpy.ndarray
+        State (x_v [V], x_v' [V/s], x_p [m], v_p [m/s], p1, p2 [Pa], z [m], then in the structural
+        layout the port pressures [Pa] and the load's position [m] and velocity [m/s]).
+    u : float
+        Valve command [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    dydt : numpy.ndarray
+        Output, same length as ``y`` (units of ``y`` per second).
+    """
     if y.shape[0] == N_STATE:  # compiled without the structural states' code
         _rhs(t, y, u, P, dydt, False, False)
     else:
@@ -423,7 +700,21 @@ def _chamber_rows(J, t, xp, vp, p1, p2, q1, q2, dq1dxv, dq2dxv, dq1dp1, dq2dp2, 
 def plant_jacobian(t, y, u, P, J):
     """Analytic Jacobian d(dy/dt)/dy (written into the n x n ``J``, n = len(y)): the reference
     plant's (:func:`reference_jacobian`), then the structural effects' terms
-    (:func:`structural_jacobian`) where they are on."""
+    (:func:`structural_jacobian`) where they are on.
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    y : numpy.ndarray
+        State (SI units, as :func:`plant_rhs`).
+    u : float
+        Valve command [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    J : numpy.ndarray
+        Output, n x n (units of dy_i/dt per unit of y_j).
+    """
     reference_jacobian(t, y, u, P, J)
     if y.shape[0] > N_STATE or P[IDX_FPRESS] > 0.0:
         structural_jacobian(t, y, P, J)
@@ -432,7 +723,21 @@ def plant_jacobian(t, y, u, P, J):
 @njit(cache=True, error_model="numpy")
 def reference_jacobian(t, y, u, P, J):
     """The Jacobian of :func:`plant_jacobian` without the structural effects' terms: exact for a
-    plant whose :func:`plant_layout` is the structured 7-state one (the integrator's fast path)."""
+    plant whose :func:`plant_layout` is the structured 7-state one (the integrator's fast path).
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    y : numpy.ndarray
+        State (SI units, as :func:`plant_rhs`).
+    u : float
+        Valve command [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    J : numpy.ndarray
+        Output, n x n (overwritten).
+    """
     n = y.shape[0]
     if n == N_STATE:  # fixed-size: unrolled
         for i in range(N_STATE):
@@ -495,7 +800,19 @@ def structural_jacobian(t, y, P, J):
     """The structural effects' terms of :func:`plant_jacobian`, on top of the reference plant's
     (which ``J`` holds): pressure-dependent Coulomb level (g, so z' and F_f, move with p1 + p2), the
     compliant load (piston mass m - m_L, the coupling), the hoses (the valve at the port pressures,
-    the chambers fed by (p_port - p_chamber)/R)."""
+    the chambers fed by (p_port - p_chamber)/R).
+
+    Parameters
+    ----------
+    t : float
+        Run time [s].
+    y : numpy.ndarray
+        State (SI units, as :func:`plant_rhs`).
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    J : numpy.ndarray
+        The reference plant's Jacobian, n x n; the structural terms are added in place.
+    """
     n = y.shape[0]
     xv = y[XV]
     xp = y[XP]
@@ -556,7 +873,18 @@ def plant_layout(params) -> tuple[int, bool]:
     extension that keeps its sparsity; 11 states (with the hoses' port pressures and the load's
     position and velocity) when ``line_resistance`` or ``load_mass`` is > 0; a dense factorisation
     also when the Coulomb level depends on the pressures (``friction_pressure_coefficient``: the
-    bristle row then couples to p1, p2)."""
+    bristle row then couples to p1, p2).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+
+    Returns
+    -------
+    tuple
+        (7 or 11, whether the Jacobian is factorised dense).
+    """
     n = N_STATE_STRUCTURAL if params["line_resistance"] > 0.0 or params["load_mass"] > 0.0 else N_STATE
     return n, n > N_STATE or params["friction_pressure_coefficient"] > 0.0
 
@@ -564,7 +892,20 @@ def plant_layout(params) -> tuple[int, bool]:
 def state_in_layout(params, y) -> np.ndarray:
     """The state ``y`` (7 or 11 entries) in the layout of ``params`` (:func:`plant_layout`): extra
     slots dropped, missing ones filled at equilibrium with the rest (port pressures = chamber
-    pressures, the load at its static deflection m_L g/k below the piston, moving with it)."""
+    pressures, the load at its static deflection m_L g/k below the piston, moving with it).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    y : array_like
+        State, 7 or 11 entries (SI units, as :func:`plant_rhs`).
+
+    Returns
+    -------
+    numpy.ndarray
+        A new state in the layout of ``params``.
+    """
     y = np.asarray(y, dtype=float)
     n, _ = plant_layout(params)
     if y.shape[0] == n:
@@ -583,7 +924,20 @@ def state_in_layout(params, y) -> np.ndarray:
 
 def rest_state(params, position: float = 0.0) -> np.ndarray:
     """Design-page rest state at ``position`` [m]: valve closed, z = 0,
-    p2 = 0.45 Ps, p1 = (p2 A2 + m g)/A1 (in the layout of :func:`plant_layout`)."""
+    p2 = 0.45 Ps, p1 = (p2 A2 + m g)/A1 (in the layout of :func:`plant_layout`).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    position : float, optional
+        Piston position [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        The state (SI units, as :func:`plant_rhs`).
+    """
     p1, p2 = params.rest_pressures()
     y = np.zeros(N_STATE)
     y[XP] = position

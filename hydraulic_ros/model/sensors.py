@@ -51,7 +51,22 @@ N_SA = 8
 @njit(cache=True, error_model="numpy")
 def sensed_position(x, q, centre):
     """The LVDT's static nonlinearity ``x + q (x - centre)^2`` [m] of the true position ``x`` [m]
-    (scalar or array; ``x`` itself when q = 0)."""
+    (scalar or array; ``x`` itself when q = 0).
+
+    Parameters
+    ----------
+    x : float or numpy.ndarray
+        True position [m].
+    q : float
+        Quadratic coefficient [1/m].
+    centre : float
+        Centre of the parabola [m].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Sensed position [m].
+    """
     if q == 0.0:
         return x
     d = x - centre
@@ -63,7 +78,22 @@ def position_from_sensed(xm, q, centre):
     """Exact inverse of :func:`sensed_position`: the physical root (the one that tends to ``xm`` as
     q -> 0), ``centre + 2 w / (1 + sqrt(1 + 4 q w))`` with ``w = xm - centre`` (the cancellation-free
     form), exact wherever the reading rises with the position (1 + 2 q (x - centre) > 0); a reading past
-    the parabola's apex gives the apex. Scalar or array."""
+    the parabola's apex gives the apex. Scalar or array.
+
+    Parameters
+    ----------
+    xm : float or numpy.ndarray
+        Sensed position [m].
+    q : float
+        Quadratic coefficient [1/m].
+    centre : float
+        Centre of the parabola [m].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        True position [m].
+    """
     if q == 0.0:
         return xm
     w = xm - centre
@@ -72,7 +102,17 @@ def position_from_sensed(xm, q, centre):
 
 @njit(cache=True, error_model="numpy")
 def settle_lag(lag_state, x, sa):
-    """Start the LVDT lag stages settled at the true position ``x`` [m] (its sensed value)."""
+    """Start the LVDT lag stages settled at the true position ``x`` [m] (its sensed value).
+
+    Parameters
+    ----------
+    lag_state : numpy.ndarray
+        The lag stages [m], written in place.
+    x : float
+        True position [m].
+    sa : numpy.ndarray
+        Sensor artefact array (``SensorArtefacts.to_array()``).
+    """
     xs = sensed_position(x, sa[SA_XQ], sa[SA_XC])
     for i in range(lag_state.shape[0]):
         lag_state[i] = xs
@@ -83,7 +123,23 @@ def sense(x, p1, p2, sa, lag_state, dt, out):
     """The deterministic sensor chain on one sample (true x_p [m], pressures at the sensors [Pa]):
     ``out`` = (H N(x_p), gain_1 p1 + offset_1, gain_2 p2 + offset_2). The lag is the sampled filter
     of :class:`PositionLag` (``order`` stages ``y <- a y + (1 - a) x``, a = exp(-dt/tau)), its stages
-    in ``lag_state`` (:func:`settle_lag`)."""
+    in ``lag_state`` (:func:`settle_lag`).
+
+    Parameters
+    ----------
+    x : float
+        True piston position [m].
+    p1, p2 : float
+        True pressures at the sensors [Pa].
+    sa : numpy.ndarray
+        Sensor artefact array (``SensorArtefacts.to_array()``: offsets [Pa], gains [1], lag [s], q [1/m], centre [m]).
+    lag_state : numpy.ndarray
+        The lag stages [m], updated in place.
+    dt : float
+        Sample interval [s].
+    out : numpy.ndarray
+        Output: measured (x_p [m], p1 [Pa], p2 [Pa]).
+    """
     xs = sensed_position(x, sa[SA_XQ], sa[SA_XC])
     if sa[SA_LAG] > 0.0:
         a = np.exp(-dt / sa[SA_LAG])
@@ -98,7 +154,19 @@ def sense(x, p1, p2, sa, lag_state, dt, out):
 @njit(cache=True, error_model="numpy")
 def unsense(xm, p1m, p2m, sa, out):
     """What a controller that knows the artefacts ``sa`` undoes on a sample: ``out`` = (N^-1(x_p),
-    (p1 - offset_1)/gain_1, (p2 - offset_2)/gain_2); the lag is not undone (no predictor)."""
+    (p1 - offset_1)/gain_1, (p2 - offset_2)/gain_2); the lag is not undone (no predictor).
+
+    Parameters
+    ----------
+    xm : float
+        Measured piston position [m].
+    p1m, p2m : float
+        Measured pressures [Pa].
+    sa : numpy.ndarray
+        Sensor artefact array (``SensorArtefacts.to_array()``).
+    out : numpy.ndarray
+        Output: corrected (x_p [m], p1 [Pa], p2 [Pa]).
+    """
     out[0] = position_from_sensed(xm, sa[SA_XQ], sa[SA_XC])
     out[1] = (p1m - sa[SA_OFF_P1]) / sa[SA_GAIN_P1]
     out[2] = (p2m - sa[SA_OFF_P2]) / sa[SA_GAIN_P2]
