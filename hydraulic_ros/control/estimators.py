@@ -46,7 +46,20 @@ VELOCITY_METHODS = {"observer": METHOD_OBSERVER, "filtered_derivative": METHOD_F
 
 def observer_gains(dt: float, bandwidth: float) -> np.ndarray:
     """Gains (l_x, l_v, l_a) of the (x, v, a) observer, current-estimator form,
-    placing the three poles of (I - L C) A at exp(-bandwidth dt) (Ackermann)."""
+    placing the three poles of (I - L C) A at exp(-bandwidth dt) (Ackermann).
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval [s].
+    bandwidth : float
+        Pole location as a continuous-time rate [rad/s].
+
+    Returns
+    -------
+    numpy.ndarray
+        (l_x [1], l_v [1/s], l_a [1/s^2]).
+    """
     A = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     C = np.array([[1.0, 0.0, 0.0]])
     Ct = C @ A  # (I - L C) A = A - L (C A)
@@ -61,7 +74,31 @@ def estimator_config(method: str = "observer", observer_bandwidth: float = 100.0
                      velocity_filter_time_constant: float = 0.4, mass: float = 0.5, dt: float = 1e-3) -> np.ndarray:
     """Estimator configuration array. ``observer_bandwidth`` [rad/s] places the
     observer poles; ``velocity_filter_time_constant`` [s] is the thesis' filter;
-    ``mass`` [kg] and ``dt`` [s] fix the observer gains."""
+    ``mass`` [kg] and ``dt`` [s] fix the observer gains.
+
+    Parameters
+    ----------
+    method : str, optional
+        Velocity estimator, one of ``VELOCITY_METHODS``.
+    observer_bandwidth : float, optional
+        Observer triple pole [rad/s], > 0 and <= 1/dt.
+    velocity_filter_time_constant : float, optional
+        Time constant of the thesis' velocity filter [s].
+    mass : float, optional
+        Moving mass [kg].
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        The configuration (``N_EC`` values) for :func:`friction_estimator_step`.
+
+    Raises
+    ------
+    ValueError
+        One line: unknown method, or a bandwidth or time constant out of range.
+    """
     if method not in VELOCITY_METHODS:
         raise ValueError(f"velocity estimator '{method}' unknown; allowed: {', '.join(VELOCITY_METHODS)}")
     if not (observer_bandwidth > 0 and math.isfinite(observer_bandwidth)) or observer_bandwidth * dt > 1.0:
@@ -78,7 +115,20 @@ def estimator_config(method: str = "observer", observer_bandwidth: float = 100.0
 
 @njit(cache=True)
 def drive_force(p1, p2, P):
-    """Measured driving force p1 A1 - p2 A2 - m g [N] (eq. 3.30 without friction and inertia)."""
+    """Measured driving force p1 A1 - p2 A2 - m g [N] (eq. 3.30 without friction and inertia).
+
+    Parameters
+    ----------
+    p1, p2 : float
+        Chamber pressures [Pa].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    float
+        Driving force [N].
+    """
     return p1 * P[IDX_AREA1] - p2 * P[IDX_AREA2] - P[IDX_M] * P[IDX_G]
 
 
@@ -90,7 +140,23 @@ def friction_estimator_step(est, x_meas, p1, p2, dt, P, cfg):
     innovation; friction from eq. 3.30 and the measured pressures. Then the LuGre bristle state z over dt
     (exact exponential update of eq. 5.5) and the LuGre force (eq. 5.7) on the
     estimated velocity, its g with the model's friction forms and pressure-dependent Coulomb level
-    (alpha0 + c (p1 + p2) on the sample's pressures). ``est[FE_F]`` is the friction the controller uses."""
+    (alpha0 + c (p1 + p2) on the sample's pressures). ``est[FE_F]`` is the friction the controller uses.
+
+    Parameters
+    ----------
+    est : numpy.ndarray
+        Estimator state (``N_FE`` slots: x [m], v [m/s], z [m], z' [m/s], forces [N], ...), updated in place.
+    x_meas : float
+        Measured piston position [m].
+    p1, p2 : float
+        Chamber pressures [Pa].
+    dt : float
+        Sample interval [s].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    cfg : numpy.ndarray
+        Configuration from :func:`estimator_config`.
+    """
     drive = drive_force(p1, p2, P)
     if est[FE_INIT] == 0.0:
         est[FE_X] = x_meas

@@ -25,7 +25,20 @@ def reference_eval(ref, t):
 
     step: start + A * y((t - t0)/T), y the unit step response of 1/(T s + 1)^4
     (so the first three derivatives are continuous); T = 0 gives a raw step.
-    sine: offset + A sin(omega (t - t0) + phase) for t >= t0 (held before t0)."""
+    sine: offset + A sin(omega (t - t0) + phase) for t >= t0 (held before t0).
+
+    Parameters
+    ----------
+    ref : numpy.ndarray
+        Reference array (``Step``/``Sine``/``Constant`` ``.to_array()``).
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    tuple of float
+        (x_d [m], x_d' [m/s], x_d'' [m/s^2], x_d''' [m/s^3]).
+    """
     kind = ref[REF_KIND]
     if kind == KIND_STEP:
         t0 = ref[REF_T0]
@@ -139,7 +152,20 @@ class Constant:
 
 
 def evaluate(reference, t) -> np.ndarray:
-    """Vectorised helper: array (len(t), 4) of x_d and its three derivatives."""
+    """Vectorised helper: array (len(t), 4) of x_d and its three derivatives.
+
+    Parameters
+    ----------
+    reference : Step, Sine, Constant or array_like
+        The reference, or its array.
+    t : float or array_like
+        Times [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        (len(t), 4): x_d [m], x_d' [m/s], x_d'' [m/s^2], x_d''' [m/s^3].
+    """
     ref = reference.to_array() if hasattr(reference, "to_array") else np.asarray(reference, float)
     t = np.atleast_1d(np.asarray(t, float))
     out = np.empty((t.size, 4))

@@ -120,7 +120,19 @@ class FrictionEstimatorCore:
 def warm_up(params, gains, dt: float = 1e-3, estimator_config_=None) -> None:
     """Run the estimator step and the law once on throwaway objects (the piston at rest), so that the
     numba kernels are loaded before a node answers its first sample (a first call can take longer than
-    the lockstep's re-send timeout on a busy machine). No state of any caller is touched."""
+    the lockstep's re-send timeout on a busy machine). No state of any caller is touched.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        Plant model.
+    gains : SlidingModeGains or ProportionalGains
+        Controller gains.
+    dt : float, optional
+        Sample interval [s].
+    estimator_config_ : numpy.ndarray, optional
+        Estimator configuration (:func:`~.estimators.estimator_config`; None: its defaults).
+    """
     est = FrictionEstimatorCore(params, dt)
     if estimator_config_ is not None:
         est.set_config(estimator_config_)

@@ -34,7 +34,22 @@ from .sliding_mode import CO_U, control_law
 def chamber_pressures_from_ports(pp1, pp2, x_v, P):
     """Chamber pressures [Pa] behind the hoses of the model ``P`` from the port pressures ``pp1``,
     ``pp2`` [Pa] and the spool ``x_v`` [V]: (pp1 - R q1, pp2 + R q2) with the valve flows at the
-    ports; the port pressures themselves when R = 0."""
+    ports; the port pressures themselves when R = 0.
+
+    Parameters
+    ----------
+    pp1, pp2 : float
+        Port pressures [Pa].
+    x_v : float
+        Spool position [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    tuple of float
+        (p1, p2) chamber pressures [Pa].
+    """
     r = P[IDX_LINE_R]
     if r <= 0.0:
         return pp1, pp2
@@ -48,7 +63,23 @@ def correct_sample(x_meas, p1_meas, p2_meas, u_prev, P, sa, out):
     """``out`` = (x_p, p1, p2, p1_valve, p2_valve) estimated from a measured sample: the known sensor
     artefacts ``sa`` undone (:func:`~hydraulic_ros.model.sensors.unsense`) give the position and the
     pressures the valve sees (``*_valve``), the hoses' drop (:func:`chamber_pressures_from_ports`,
-    spool at the last command ``u_prev`` [V]) the chamber pressures."""
+    spool at the last command ``u_prev`` [V]) the chamber pressures.
+
+    Parameters
+    ----------
+    x_meas : float
+        Measured piston position [m].
+    p1_meas, p2_meas : float
+        Measured pressures [Pa].
+    u_prev : float
+        Last command [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    sa : numpy.ndarray
+        Known sensor artefacts (``SensorArtefacts.to_array()``).
+    out : numpy.ndarray
+        Output, 5 entries: x_p [m], p1, p2, p1_valve, p2_valve [Pa].
+    """
     unsense(x_meas, p1_meas, p2_meas, sa, out)
     out[3], out[4] = out[1], out[2]
     out[1], out[2] = chamber_pressures_from_ports(out[3], out[4], u_prev, P)
@@ -57,7 +88,20 @@ def correct_sample(x_meas, p1_meas, p2_meas, u_prev, P, sa, out):
 @njit(cache=True, error_model="numpy")
 def corrects_samples(P, sa):
     """True when :func:`correct_sample` changes a sample for the model ``P`` and the known sensor
-    artefacts ``sa`` (hoses in the model, or artefacts other than neutral)."""
+    artefacts ``sa`` (hoses in the model, or artefacts other than neutral).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    sa : numpy.ndarray
+        Known sensor artefacts (``SensorArtefacts.to_array()``).
+
+    Returns
+    -------
+    bool
+        Whether samples need correcting.
+    """
     if P[IDX_LINE_R] > 0.0 or sa[SA_XQ] != 0.0:
         return True
     return sa[SA_OFF_P1] != 0.0 or sa[SA_OFF_P2] != 0.0 or sa[SA_GAIN_P1] != 1.0 or sa[SA_GAIN_P2] != 1.0
@@ -68,7 +112,42 @@ def control_step(cfg, P, est_cfg, sa, correct, est, x_meas, p1_meas, p2_meas, u_
                  out):
     """One control sample: :func:`correct_sample` into ``corr`` (5 entries; when ``correct``, from
     :func:`corrects_samples`; else the sample as measured), the friction estimator (in place on
-    ``est``), the law (into ``out``). Returns the command [V]."""
+    ``est``), the law (into ``out``). Returns the command [V].
+
+    Parameters
+    ----------
+    cfg : numpy.ndarray
+        Controller configuration (``SlidingModeGains``/``ProportionalGains`` ``.to_array()``).
+    P : numpy.ndarray
+        Parameter array of the controller's model (SI units).
+    est_cfg : numpy.ndarray
+        Estimator configuration (:func:`~.estimators.estimator_config`).
+    sa : numpy.ndarray
+        Known sensor artefacts (``SensorArtefacts.to_array()``).
+    correct : bool
+        Correct the sample (:func:`corrects_samples`).
+    est : numpy.ndarray
+        Estimator state, updated in place.
+    x_meas : float
+        Measured piston position [m].
+    p1_meas, p2_meas : float
+        Measured pressures [Pa].
+    u_prev : float
+        Last command [V].
+    dt : float
+        Sample interval [s].
+    xd, xd1, xd2, xd3 : float
+        Desired position [m] and its derivatives [m/s, m/s^2, m/s^3].
+    corr : numpy.ndarray
+        Output of :func:`correct_sample` (5 entries).
+    out : numpy.ndarray
+        Output of the law (``N_CO`` entries).
+
+    Returns
+    -------
+    float
+        The command [V].
+    """
     pv1, pv2 = p1_meas, p2_meas
     if correct:
         correct_sample(x_meas, p1_meas, p2_meas, u_prev, P, sa, corr)

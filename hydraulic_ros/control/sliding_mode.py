@@ -178,7 +178,20 @@ class SlidingModeGains:
 @njit(cache=True, error_model="numpy")
 def valve_precompensation(u, P):
     """The command [V] that opens a valve with the model's deadband (smooth inverse,
-    :data:`DEADBAND_SMOOTHING`) and null bias by ``u`` [V]; ``u`` itself when both are 0."""
+    :data:`DEADBAND_SMOOTHING`) and null bias by ``u`` [V]; ``u`` itself when both are 0.
+
+    Parameters
+    ----------
+    u : float
+        Wanted effective opening [V].
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+
+    Returns
+    -------
+    float
+        Command [V].
+    """
     w = P[IDX_DEADBAND]
     if w > 0.0:
         u = u + w * min(max(u / (DEADBAND_SMOOTHING * w), -1.0), 1.0)
@@ -190,7 +203,22 @@ def underlap_valve_term(demand, b_up, b_lo, w):
     """The piece of the underlapped valve term G(x) (piecewise linear in the opening x [V]: module
     docstring) on which G(x) = ``demand`` [m/s^3] is solved: (slope b [m/s^3/V], offset [m/s^3]) with
     x = (demand - offset)/b. ``b_up``, ``b_lo``: the positive and negative branches' b; ``w`` the
-    underlap [V]."""
+    underlap [V].
+
+    Parameters
+    ----------
+    demand : float
+        Wanted value of G(x) [m/s^3].
+    b_up, b_lo : float
+        Input gains of the positive and negative branches [m/s^3/V].
+    w : float
+        Underlap [V].
+
+    Returns
+    -------
+    tuple of float
+        (b [m/s^3/V], offset [m/s^3]).
+    """
     if demand >= 2.0 * w * b_up:
         return b_up, w * b_up
     if demand <= -2.0 * w * b_lo:
@@ -202,7 +230,31 @@ def underlap_valve_term(demand, b_up, b_lo, w):
 def smc_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
     """Chapter 6 sliding-mode law; writes u, u_linear, u_robust, s, f_hat, b, e into ``out``. ``p1``,
     ``p2``: the chamber pressures [Pa] (acceleration, leak); ``pv1``, ``pv2``: those the valve sees
-    (its flows in ``b``: the port pressures behind hoses, else the same)."""
+    (its flows in ``b``: the port pressures behind hoses, else the same).
+
+    Parameters
+    ----------
+    cfg : numpy.ndarray
+        Gains (``SlidingModeGains.to_array()``).
+    P : numpy.ndarray
+        Parameter array of the controller's model (SI units).
+    x_p : float
+        Piston position [m].
+    v_hat : float
+        Estimated piston velocity [m/s].
+    p1, p2 : float
+        Chamber pressures [Pa].
+    pv1, pv2 : float
+        Pressures the valve sees [Pa].
+    f_fric : float
+        Estimated friction force [N].
+    zdot_hat : float
+        Estimated bristle rate [m/s].
+    xd, xd1, xd2, xd3 : float
+        Desired position [m] and its derivatives [m/s, m/s^2, m/s^3].
+    out : numpy.ndarray
+        Output (``N_CO`` entries): u, u_linear, u_robust [V], s [m/s^2], f_hat [m/s^3], b [m/s^3/V], e [m].
+    """
     m = P[IDX_M]
     a1 = P[IDX_AREA1]
     a2 = P[IDX_AREA2]
@@ -264,7 +316,21 @@ def smc_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2
 
 @njit(cache=True, error_model="numpy")
 def proportional_law(cfg, P, x_p, xd, out):
-    """Thesis' proportional baseline (section 5.4): u = Kp (x_d - x_p), saturated."""
+    """Thesis' proportional baseline (section 5.4): u = Kp (x_d - x_p), saturated.
+
+    Parameters
+    ----------
+    cfg : numpy.ndarray
+        Gains (``ProportionalGains.to_array()``: Kp [V/m]).
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``; ``u_max`` [V]).
+    x_p : float
+        Piston position [m].
+    xd : float
+        Desired position [m].
+    out : numpy.ndarray
+        Output (``N_CO`` entries): u [V] and e [m] set, the SMC terms 0.
+    """
     umax = P[IDX_UMAX]
     e = xd - x_p
     u = min(max(cfg[CC_KP] * e, -umax), umax)
@@ -279,7 +345,19 @@ def proportional_law(cfg, P, x_p, xd, out):
 
 @njit(cache=True, error_model="numpy")
 def control_law(cfg, P, x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3, out):
-    """Dispatch on the controller kind (SMC or proportional); pressures as :func:`smc_law` takes them."""
+    """Dispatch on the controller kind (SMC or proportional); pressures as :func:`smc_law` takes them.
+
+    Parameters
+    ----------
+    cfg : numpy.ndarray
+        Controller configuration (kind in ``CC_KIND``).
+    P : numpy.ndarray
+        Parameter array of the controller's model (SI units).
+    x_p, v_hat, p1, p2, pv1, pv2, f_fric, zdot_hat, xd, xd1, xd2, xd3 :
+        As :func:`smc_law` (SI units).
+    out : numpy.ndarray
+        Output (``N_CO`` entries).
+    """
     if cfg[CC_KIND] == KIND_PROPORTIONAL:
         proportional_law(cfg, P, x_p, xd, out)
     else:
