@@ -170,7 +170,38 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y, n_steps, dt, n_s
     ``sa_model``: the sensor artefacts the controller undoes (``SensorArtefacts.to_array``).
 
     Returns the number of completed steps: ``n_steps``, or the index k of the step the integrator
-    could not compute (row k holds its sample and command; ``y`` and ``ws`` the failure)."""
+    could not compute (row k holds its sample and command; ``y`` and ``ws`` the failure).
+
+    Parameters
+    ----------
+    P_plant, P_model : numpy.ndarray
+        Parameter arrays of the true plant and of the controller's model (SI units).
+    ctrl, est_cfg, ref : numpy.ndarray
+        Controller, estimator and reference arrays (their ``to_array``).
+    y : numpy.ndarray
+        Plant state (SI units), advanced in place.
+    n_steps : int
+        Number of control steps.
+    dt : float
+        Control period [s].
+    n_sub : int
+        Substeps per control step.
+    sc : numpy.ndarray
+        Sensor configuration (``SensorModel.to_array()``: noise stds and quantisation steps in SI units).
+    sa_model : numpy.ndarray
+        Sensor artefacts the controller undoes.
+    seed : int
+        Noise seed (< 0: no reseeding).
+    ws : numpy.ndarray
+        Integrator workspace (:func:`~hydraulic_ros.sim.integrator.workspace_for`).
+    log : numpy.ndarray
+        Output (n_steps, N_LOG), columns ``LOG_COLUMNS`` (SI units).
+
+    Returns
+    -------
+    int
+        Completed steps.
+    """
     if seed >= 0:
         np.random.seed(seed)
     est = np.zeros(N_FE)
@@ -208,7 +239,34 @@ def closed_loop_kernel(P_plant, P_model, ctrl, est_cfg, ref, y, n_steps, dt, n_s
 @njit(cache=True, error_model="numpy")
 def open_loop_kernel(P_plant, u_seq, y, dt, n_sub, sc, seed, ws, log):
     """Open-loop run from ``y`` (in place) with the command sequence u_seq (one value per step).
-    Returns the number of completed steps (as :func:`closed_loop_kernel`)."""
+    Returns the number of completed steps (as :func:`closed_loop_kernel`).
+
+    Parameters
+    ----------
+    P_plant : numpy.ndarray
+        Parameter array of the plant (SI units).
+    u_seq : numpy.ndarray
+        Valve commands [V], one per step.
+    y : numpy.ndarray
+        Plant state (SI units), advanced in place.
+    dt : float
+        Step length [s].
+    n_sub : int
+        Substeps per step.
+    sc : numpy.ndarray
+        Sensor configuration (``SensorModel.to_array()``).
+    seed : int
+        Noise seed (< 0: no reseeding).
+    ws : numpy.ndarray
+        Integrator workspace.
+    log : numpy.ndarray
+        Output (len(u_seq), N_LOG), columns ``LOG_COLUMNS`` (SI units).
+
+    Returns
+    -------
+    int
+        Completed steps.
+    """
     if seed >= 0:
         np.random.seed(seed)
     meas = np.zeros(4)
@@ -227,7 +285,33 @@ def open_loop_kernel(P_plant, u_seq, y, dt, n_sub, sc, seed, ws, log):
 @njit(cache=True, parallel=True)
 def closed_loop_batch_kernel(P_batch, P_model, ctrl, est_cfg, ref, ys, n_steps, dt, n_sub, sc, wss, done, out):
     """Closed loop for each row of P_batch (noise-free) from ys[b] (in place, workspace wss[b]);
-    out[b] = (x_p_true, x_ref, u) per step, done[b] the completed steps."""
+    out[b] = (x_p_true, x_ref, u) per step, done[b] the completed steps.
+
+    Parameters
+    ----------
+    P_batch : numpy.ndarray
+        (n_variants, N_P) parameter arrays of the true plants (SI units).
+    P_model : numpy.ndarray
+        Parameter array of the controller's model.
+    ctrl, est_cfg, ref : numpy.ndarray
+        Controller, estimator and reference arrays.
+    ys : numpy.ndarray
+        (n_variants, n_states) plant states, advanced in place.
+    n_steps : int
+        Control steps.
+    dt : float
+        Control period [s].
+    n_sub : int
+        Substeps per control step.
+    sc : numpy.ndarray
+        Sensor configuration (its artefacts are undone by the controller; no noise).
+    wss : numpy.ndarray
+        One integrator workspace per variant.
+    done : numpy.ndarray
+        Output: completed steps per variant.
+    out : numpy.ndarray
+        Output (n_variants, n_steps, 3): x_p true [m], x_ref [m], u [V].
+    """
     nb = P_batch.shape[0]
     sa_model = sc[SC_ARTEFACTS:]
     for b in prange(nb):
@@ -349,7 +433,37 @@ def simulate_open_loop(params, u, dt: float = 1e-3, initial_position: float = 0.
                        sensors: SensorModel | None = None, seed: int = -1, n_sub: int = 1,
                        rtol: float | None = None, atol=None) -> SimResult:
     """Open-loop run with the valve command sequence ``u`` [V], one value per step ``dt``
-    (raises IntegrationError as :func:`simulate_closed_loop`)."""
+    (raises IntegrationError as :func:`simulate_closed_loop`).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    u : array_like
+        Valve commands [V], one per step (non-empty, 1-D).
+    dt : float, optional
+        Step length [s].
+    initial_position : float, optional
+        Start at rest at this piston position [m] ...
+    initial_state : array_like, optional
+        ... or in this state (SI units).
+    sensors : SensorModel, optional
+        Noise, quantisation and artefacts of the measurements (default: exact).
+    seed, n_sub, rtol, atol
+        Noise seed (< 0: no reseeding), substeps per step, integrator tolerances.
+
+    Returns
+    -------
+    SimResult
+        The log (SI units).
+
+    Raises
+    ------
+    ValueError
+        If ``u`` is empty or not 1-D.
+    IntegrationError
+        If a step cannot be computed to the tolerance.
+    """
     u = np.ascontiguousarray(u, dtype=float)
     if u.ndim != 1 or u.size == 0:
         raise ValueError("u must be a non-empty 1-D sequence of valve commands [V]")
@@ -367,7 +481,37 @@ def simulate_batch(param_sets, controller, reference, duration: float, dt: float
                    rtol: float | None = None, atol=None) -> np.ndarray:
     """Noise-free closed loop for many plants at once (numba prange over the variants).
     Returns (n_variants, n_steps, 3): true x_p, x_ref, u. Raises IntegrationError naming the
-    first variant that failed; all variants must share one state layout (``model.plant.plant_layout``)."""
+    first variant that failed; all variants must share one state layout (``model.plant.plant_layout``).
+
+    Parameters
+    ----------
+    param_sets : sequence of PlantParameters
+        The true plants.
+    controller, reference
+        Gains and reference (objects with ``to_array``).
+    duration, dt : float
+        Run length and control period [s].
+    model_params : PlantParameters, optional
+        The controller's model (default: the first plant).
+    estimator : numpy.ndarray, optional
+        Estimator configuration (default: :func:`~hydraulic_ros.control.estimators.estimator_config`).
+    initial_position : float, optional
+        Start at rest at this position [m] (default: the reference's start).
+    n_sub, rtol, atol
+        Substeps per control step, integrator tolerances.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_variants, n_steps, 3): x_p true [m], x_ref [m], u [V].
+
+    Raises
+    ------
+    ValueError
+        If the variants mix state layouts.
+    IntegrationError
+        Naming the first variant that failed.
+    """
     layouts = {plant_layout(p) for p in param_sets}
     if len(layouts) > 1:
         raise ValueError(f"simulate_batch: the variants mix plant layouts {sorted(layouts)} (states, dense); "

@@ -62,7 +62,20 @@ def structured_factor(M, W):
 
     Pattern (row: nonzero columns): x_v: x_v, x_v'; x_v': x_v, x_v';
     x_p: x_p, v_p; v_p: x_p, v_p, p1, p2, z; p1, p2: x_v, x_p, v_p, p1, p2;
-    z: v_p, z (see :func:`plant_jacobian`)."""
+    z: v_p, z (see :func:`plant_jacobian`).
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        The 7 x 7 iteration matrix I - gamma h J (h [s], J in the state's units per second).
+    W : numpy.ndarray
+        Output (2 x 7 at least): the factor data.
+
+    Returns
+    -------
+    float
+        det M.
+    """
     m23 = M[2, 3]
     r66 = 1.0 / M[6, 6]
     a00 = M[3, 3] - M[3, 2] * m23 - M[3, 6] * M[6, 3] * r66
@@ -98,7 +111,17 @@ def structured_factor(M, W):
 
 @njit(cache=True, error_model="numpy")
 def structured_solve(M, W, b):
-    """Solve M k = b in place (b becomes k) with :func:`structured_factor`'s W."""
+    """Solve M k = b in place (b becomes k) with :func:`structured_factor`'s W.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        The iteration matrix given to :func:`structured_factor`.
+    W : numpy.ndarray
+        Its factor data.
+    b : numpy.ndarray
+        Right-hand side (7), overwritten with the solution.
+    """
     rdet = W[1, 2]
     k0 = (M[1, 1] * b[0] - M[0, 1] * b[1]) * rdet
     k1 = (M[0, 0] * b[1] - M[1, 0] * b[0]) * rdet
@@ -123,7 +146,20 @@ def structured_solve(M, W, b):
 def dense_factor(M, piv):
     """LU factorisation with partial pivoting of the n x n ``M`` in place (unit lower L below the
     diagonal, U on and above it; row k swapped with row ``piv[k]`` at step k). Returns det M (0 when
-    a pivot vanishes)."""
+    a pivot vanishes).
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        n x n matrix, overwritten with its LU factors.
+    piv : numpy.ndarray
+        Output (n): pivot rows.
+
+    Returns
+    -------
+    float
+        det M.
+    """
     n = M.shape[0]
     det = 1.0
     for k in range(n):
@@ -155,7 +191,17 @@ def dense_factor(M, piv):
 
 @njit(cache=True, error_model="numpy")
 def dense_solve(M, piv, b):
-    """Solve M k = b in place (b becomes k) with :func:`dense_factor`'s LU and pivots."""
+    """Solve M k = b in place (b becomes k) with :func:`dense_factor`'s LU and pivots.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        LU factors of :func:`dense_factor`.
+    piv : numpy.ndarray
+        Its pivots.
+    b : numpy.ndarray
+        Right-hand side (n), overwritten with the solution.
+    """
     n = M.shape[0]
     for k in range(n):
         p = int(piv[k])
@@ -220,7 +266,22 @@ STOP_LANDING = 1e-12  # m: a substep crossing an end stop must end at most this 
 def new_workspace(rtol=RTOL, atol=ATOL, dense=False):
     """Scratch, tolerances and status for :func:`advance` (one per trajectory) of a plant with
     ``len(atol)`` states (7 or 11); ``dense``: factor the iteration matrix densely (a 7-state plant
-    whose Jacobian leaves the structured pattern; 11 states always are; :func:`workspace_for`)."""
+    whose Jacobian leaves the structured pattern; 11 states always are; :func:`workspace_for`).
+
+    Parameters
+    ----------
+    rtol : float, optional
+        Relative tolerance [1].
+    atol : numpy.ndarray, optional
+        Absolute tolerance per state, in the state's SI unit (m, m/s, Pa, V, ...).
+    dense : bool, optional
+        Dense factorisation.
+
+    Returns
+    -------
+    numpy.ndarray
+        The workspace.
+    """
     n = atol.shape[0]
     ws = np.zeros((WS_J + 2 * n + 4, n))
     for i in range(n):
@@ -235,7 +296,27 @@ def new_workspace(rtol=RTOL, atol=ATOL, dense=False):
 
 def workspace_for(params, rtol: float | None = None, atol=None) -> np.ndarray:
     """The :func:`new_workspace` of the plant ``params``: its state layout and factorisation
-    (:func:`~hydraulic_ros.model.plant.plant_layout`), tolerances as :func:`tolerances`."""
+    (:func:`~hydraulic_ros.model.plant.plant_layout`), tolerances as :func:`tolerances`.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    rtol : float, optional
+        Relative tolerance [1] (None: ``RTOL``).
+    atol : array_like, optional
+        Absolute tolerances in the states' SI units (None: ``ATOL``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The workspace.
+
+    Raises
+    ------
+    ValueError
+        If a tolerance is not finite and >= 0.
+    """
     n, dense = plant_layout(params)
     return new_workspace(*tolerances(rtol, atol, n), dense)
 
@@ -458,7 +539,35 @@ def advance(t, y, u, dt, n_sub, P, ws):
     """Advance y from t over dt with u held (in place), with the stepper of the workspace's plant
     layout (:func:`new_workspace`): see the steppers' :func:`_make_stepper` ``advance``. Returns the
     number of accepted substeps (> 0), or a negative ``FAIL_*`` code (y then holds the last accepted
-    state and the workspace the time and reason)."""
+    state and the workspace the time and reason).
+
+    Parameters
+    ----------
+    t : float
+        Run time at the start [s].
+    y : numpy.ndarray
+        Plant state (SI units), advanced in place.
+    u : float
+        Valve command [V].
+    dt : float
+        Interval [s].
+    n_sub : int
+        Substeps to start with.
+    P : numpy.ndarray
+        Parameter array (``PlantParameters.to_array()``, SI units).
+    ws : numpy.ndarray
+        Workspace of the plant's layout.
+
+    Returns
+    -------
+    int
+        Accepted substeps, or a negative ``FAIL_*`` code.
+
+    Raises
+    ------
+    ValueError
+        If ``y`` and ``ws`` are made for different layouts.
+    """
     if y.shape[0] != ws.shape[1]:
         raise ValueError("advance: the state and the workspace are made for different plant layouts")
     kind = ws[WS_MODE, WM_KIND]
@@ -472,12 +581,36 @@ def advance(t, y, u, dt, n_sub, P, ws):
 @njit(cache=True)
 def friction_dissipation(ws):
     """Energy the friction has dissipated since the workspace was made [J]: the work done against
-    friction minus the change of the bristle storage sigma0 z^2/2 (negative: it released energy)."""
+    friction minus the change of the bristle storage sigma0 z^2/2 (negative: it released energy).
+
+    Parameters
+    ----------
+    ws : numpy.ndarray
+        The workspace.
+
+    Returns
+    -------
+    float
+        Dissipated energy [J].
+    """
     return ws[WS_ENERGY, WE_DISSIPATED]
 
 
 def failure_message(ws, y) -> str:
-    """One line naming the time, substep, reason and state of a failed :func:`advance`."""
+    """One line naming the time, substep, reason and state of a failed :func:`advance`.
+
+    Parameters
+    ----------
+    ws : numpy.ndarray
+        Workspace of the failed :func:`advance`.
+    y : numpy.ndarray
+        Last accepted state (SI units).
+
+    Returns
+    -------
+    str
+        The message (time [s], state in SI units).
+    """
     ctrl = ws[WS_CTRL]
     state = ", ".join(f"{n}={v:.6g}" for n, v in zip(STATE_NAMES, y))
     reason = FAILURE_TEXT.get(int(ctrl[WC_REASON]), "unknown failure")
@@ -486,7 +619,20 @@ def failure_message(ws, y) -> str:
 
 
 def integration_error(ws, y) -> IntegrationError:
-    """The :class:`IntegrationError` of a failed :func:`advance` (time and last accepted state)."""
+    """The :class:`IntegrationError` of a failed :func:`advance` (time and last accepted state).
+
+    Parameters
+    ----------
+    ws : numpy.ndarray
+        Workspace of the failed :func:`advance`.
+    y : numpy.ndarray
+        Last accepted state (SI units).
+
+    Returns
+    -------
+    IntegrationError
+        With ``t`` [s] and ``state``.
+    """
     t = float(ws[WS_CTRL, WC_T_FAIL])
     return IntegrationError(failure_message(ws, y), t=t, state=np.array(y, dtype=float))
 
@@ -494,7 +640,18 @@ def integration_error(ws, y) -> IntegrationError:
 def integrator_stats(ws) -> dict:
     """Accepted and rejected substeps so far (``substeps``, ``rejected_substeps``), the energy the
     friction dissipated (``friction_dissipated_j``) and its minimum over the run
-    (``friction_dissipated_min_j``, < 0: the friction released energy) [J]."""
+    (``friction_dissipated_min_j``, < 0: the friction released energy) [J].
+
+    Parameters
+    ----------
+    ws : numpy.ndarray
+        The workspace.
+
+    Returns
+    -------
+    dict
+        The counts and energies [J].
+    """
     ctrl = ws[WS_CTRL]
     energy = ws[WS_ENERGY]
     return {"substeps": int(ctrl[WC_STEPS]), "rejected_substeps": int(ctrl[WC_REJECTED]),
@@ -505,7 +662,27 @@ def integrator_stats(ws) -> dict:
 def tolerances(rtol: float | None = None, atol=None, n: int = N_STATE) -> tuple[float, np.ndarray]:
     """Validated (rtol, atol[n]) for :func:`new_workspace` of a plant with ``n`` states (7 or 11);
     None keeps the defaults. A 7-entry ``atol`` for an 11-state plant is completed with
-    :data:`ATOL_STRUCTURAL`."""
+    :data:`ATOL_STRUCTURAL`.
+
+    Parameters
+    ----------
+    rtol : float, optional
+        Relative tolerance [1].
+    atol : array_like, optional
+        Absolute tolerances in the states' SI units (a scalar, 7 or ``n`` entries).
+    n : int, optional
+        Number of states.
+
+    Returns
+    -------
+    tuple
+        (rtol [1], atol (n,) [state units]).
+
+    Raises
+    ------
+    ValueError
+        If a tolerance is not finite and >= 0, or ``atol`` does not broadcast to ``n`` entries.
+    """
     r = RTOL if rtol is None else float(rtol)
     full = np.concatenate([ATOL, ATOL_STRUCTURAL])[:n]
     if atol is None:

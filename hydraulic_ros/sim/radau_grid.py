@@ -96,7 +96,18 @@ def grid_params(sigma1: float):
 
 def case_setup(case) -> tuple:
     """(plant, sensor artefacts, closed-loop duration [s]) of a case: a sigma1 of the grid [N s/m] or
-    the name of a structural effect (``STRUCTURAL_CASES``)."""
+    the name of a structural effect (``STRUCTURAL_CASES``).
+
+    Parameters
+    ----------
+    case : float or str
+        sigma1 [N s/m] or a structural effect's name.
+
+    Returns
+    -------
+    tuple
+        (PlantParameters, SensorArtefacts, duration [s]).
+    """
     if isinstance(case, str):
         plant, sensors = STRUCTURAL_CASES[case]
         return load_parameters().replace(**plant), SensorArtefacts(**sensors), STRUCTURAL_DURATION
@@ -104,7 +115,18 @@ def case_setup(case) -> tuple:
 
 
 def closed_loop_key(case) -> str:
-    """Hash of everything a closed-loop reference depends on besides the equations' code."""
+    """Hash of everything a closed-loop reference depends on besides the equations' code.
+
+    Parameters
+    ----------
+    case : float or str
+        sigma1 [N s/m] or a structural effect's name.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     params, sensors, duration = case_setup(case)
     h = hashlib.sha256()
     for a in (params.to_array(), STEP_GAINS_1KHZ.to_array(), step_reference().to_array(),
@@ -117,7 +139,20 @@ def closed_loop_key(case) -> str:
 
 # -- open loop (live) ------------------------------------------------------------------------------
 def open_loop_case(sigma1: float, u: float) -> dict:
-    """Fast simulator and Radau references of one open-loop case: RMS differences [m]."""
+    """Fast simulator and Radau references of one open-loop case: RMS differences [m].
+
+    Parameters
+    ----------
+    sigma1 : float
+        Bristle damping [N s/m].
+    u : float
+        Held valve command [V].
+
+    Returns
+    -------
+    dict
+        RMS position differences [m] (``fast_vs_r10_m``, ``r8_vs_r10_m``, ...) and ``passes``.
+    """
     p = grid_params(sigma1)
     n = int(round(OPEN_LOOP_DURATION / DT))
     _, r10 = reference_open_loop(p, u, OPEN_LOOP_DURATION, DT, STEP_START, rtol=RTOL)
@@ -169,7 +204,24 @@ def reference_file(directory: str, case) -> str:
 
 
 def closed_loop_reference(case, duration: float | None = None, rtol: float = RTOL, **kw):
-    """Radau closed loop of a case (a grid sigma1 or a structural effect's name): (t, states, u)."""
+    """Radau closed loop of a case (a grid sigma1 or a structural effect's name): (t, states, u).
+
+    Parameters
+    ----------
+    case : float or str
+        sigma1 [N s/m] or a structural effect's name.
+    duration : float, optional
+        Run length [s] (None: the case's).
+    rtol : float, optional
+        Radau's relative tolerance [1].
+    **kw
+        Passed to :func:`~hydraulic_ros.sim.reference.reference_closed_loop` (e.g. ``atol_scale``).
+
+    Returns
+    -------
+    tuple
+        (t [s], states (SI units), u [V]).
+    """
     params, sensors, full = case_setup(case)
     return reference_closed_loop(params, STEP_GAINS_1KHZ, step_reference(), full if duration is None else duration, DT,
                                  rtol=rtol, sensors=sensors, **kw)
@@ -228,7 +280,20 @@ def load_closed_loop_reference(directory: str, case) -> dict:
 
 
 def closed_loop_case(directory: str, case) -> dict:
-    """Fast simulator against the stored references of one closed-loop case."""
+    """Fast simulator against the stored references of one closed-loop case.
+
+    Parameters
+    ----------
+    directory : str
+        Directory of the references.
+    case : float or str
+        sigma1 [N s/m] or a structural effect's name.
+
+    Returns
+    -------
+    dict
+        RMS position differences [m] and ``passes``, as :func:`open_loop_case`.
+    """
     ref = load_closed_loop_reference(directory, case)
     params, sensors, duration = case_setup(case)
     fast = simulate_closed_loop(params, STEP_GAINS_1KHZ, step_reference(), duration, DT,

@@ -42,7 +42,28 @@ def reference_open_loop(params, u: float, duration: float, dt: float = 1e-3, ini
                         rtol: float = 1e-10, atol_scale: float = 1.0):
     """Open loop with the valve command ``u`` [V] held from the rest state at ``initial_position``
     [m]: one Radau solve. Returns (t, states (n, 7 or 11)) at the samples k dt (as
-    ``simulate_open_loop`` logs them: the state at the start of each step)."""
+    ``simulate_open_loop`` logs them: the state at the start of each step).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    u : float
+        Held valve command [V].
+    duration, dt : float
+        Run length and sample interval [s].
+    initial_position : float, optional
+        Start position [m].
+    rtol : float, optional
+        Radau's relative tolerance [1].
+    atol_scale : float, optional
+        Factor on the default absolute tolerances.
+
+    Returns
+    -------
+    tuple
+        (t [s], states (SI units)).
+    """
     P = params.to_array()
     y0 = rest_state(params, initial_position)
     f, jac = _functions(P, float(u), y0.shape[0])
@@ -61,7 +82,32 @@ def reference_closed_loop(params, controller, reference, duration: float, dt: fl
                           model_sensors: SensorArtefacts | None = None):
     """Returns (t, states (n, 7 or 11), u (n,)) of the noise-free closed loop (controller's model
     ``model_params``, default the plant's; ``sensors`` the measurements' artefacts, ``model_sensors``
-    those the controller undoes, as ``simulate_closed_loop`` takes them)."""
+    those the controller undoes, as ``simulate_closed_loop`` takes them).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The true plant.
+    controller, reference
+        Gains and reference (objects with ``to_array``).
+    duration, dt : float
+        Run length and control period [s].
+    initial_position : float, optional
+        Start position [m] (None: the reference's start).
+    rtol : float, optional
+        Radau's relative tolerance [1].
+    atol_scale : float, optional
+        Factor on the default absolute tolerances.
+    model_params : PlantParameters, optional
+        The controller's model.
+    sensors, model_sensors : SensorArtefacts, optional
+        Artefacts of the measurements and those the controller undoes.
+
+    Returns
+    -------
+    tuple
+        (t [s], states (SI units), u [V]).
+    """
     P = params.to_array()
     Pm = (model_params or params).to_array()
     ctrl = controller.to_array()

@@ -75,7 +75,32 @@ def step_reference(start: float = STEP_START, size: float = STEP_SIZE) -> Step:
 def run_step(params, gains, duration: float = 5.0, sensors=None, seed: int = 1, model_params=None,
              start: float = STEP_START, size: float = STEP_SIZE, tolerance=None):
     """The 20 mm step (figure 7.5): (SimResult, step metrics). ``tolerance`` (rtol, atol) sets the
-    simulator's error test (None: its defaults)."""
+    simulator's error test (None: its defaults).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        True plant.
+    gains : SlidingModeGains or ProportionalGains
+        Controller gains.
+    duration : float, optional
+        Simulated time [s].
+    sensors : SensorModel, optional
+        Measurement model (None: exact).
+    seed : int, optional
+        Noise seed.
+    model_params : PlantParameters, optional
+        The controller's model (None: the plant).
+    start, size : float, optional
+        Step start and amplitude [m].
+    tolerance : tuple of float, optional
+        (rtol, atol).
+
+    Returns
+    -------
+    tuple
+        (SimResult, :func:`~.metrics.step_metrics` dict plus ``tv_u_per_s`` [V/s]).
+    """
     r = simulate_closed_loop(params, gains, step_reference(start, size), duration, model_params=model_params,
                              sensors=sensors, seed=seed, **_tol(tolerance))
     m = step_metrics(r.t, r["x_p_true"], start + size, size, x_ref=r["x_ref"])
@@ -114,7 +139,26 @@ def run_sine(params, gains, duration: float = 15.0, sensors=None, seed: int = 1,
 
 
 def chattering(params, gains, duration: float = 5.0, sensors=None, tolerance=None) -> dict:
-    """Total variation of u per second on the 20 mm step: sgn law against sat law."""
+    """Total variation of u per second on the 20 mm step: sgn law against sat law.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        Plant.
+    gains : SlidingModeGains
+        Gains (the switching law is replaced).
+    duration : float, optional
+        Simulated time [s].
+    sensors : SensorModel, optional
+        Measurement model.
+    tolerance : tuple of float, optional
+        (rtol, atol).
+
+    Returns
+    -------
+    dict
+        ``tv_sgn_per_s``, ``tv_sat_per_s`` [V/s], ``ratio`` [1].
+    """
     g_sgn = gains.replace(switching_law="sgn")
     g_sat = gains.replace(switching_law="sat")
     _, m_sgn = run_step(params, g_sgn, duration, sensors, tolerance=tolerance)
@@ -187,13 +231,41 @@ class RobustnessCase:
 
 def released_energy(run) -> float:
     """How far the friction's dissipation (work against friction minus the bristle storage
-    sigma0 z^2/2) went below zero in ``run`` [J]; 0 for a passive run."""
+    sigma0 z^2/2) went below zero in ``run`` [J]; 0 for a passive run.
+
+    Parameters
+    ----------
+    run : SimResult
+        A run with ``meta["friction_dissipated_min_j"]``.
+
+    Returns
+    -------
+    float
+        Released energy [J], >= 0.
+    """
     return max(0.0, -float(run.meta["friction_dissipated_min_j"]))
 
 
 def full_command_reach(params, start: float, target: float, duration: float, tolerance=None):
     """Open loop at full command toward ``target`` from rest at ``start``: (reach time [s] or None,
-    end position [m], released energy [J])."""
+    end position [m], released energy [J]).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        Plant (``u_max`` [V] is the full command).
+    start, target : float
+        Start and target positions [m].
+    duration : float
+        Run length [s].
+    tolerance : tuple of float, optional
+        (rtol, atol).
+
+    Returns
+    -------
+    tuple
+        (reach time [s] or None, end position [m], released energy [J]).
+    """
     u = np.full(int(round(duration / 1e-3)), params["u_max"] * (1.0 if target >= start else -1.0))
     r = simulate_open_loop(params, u, initial_position=start, **_tol(tolerance))
     x = r["x_p_true"]
@@ -233,7 +305,28 @@ def robustness(params, gains, duration: float = 8.0, progress=None, start: float
                size: float = STEP_SIZE, tolerance=None) -> list[RobustnessCase]:
     """sigma1 and stiction (alpha0, alpha1) of the true plant varied, the controller's model kept
     at ``params``; 20 mm step, ``duration`` s. ``gains`` is the SMC law; it also runs with its
-    boundary layer halved (``eps / 2``) and against the thesis' P controller."""
+    boundary layer halved (``eps / 2``) and against the thesis' P controller.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The controller's model and the base of the true plants.
+    gains : SlidingModeGains
+        The SMC law.
+    duration : float, optional
+        Step run length [s].
+    progress : callable, optional
+        Called with one line per case.
+    start, size : float, optional
+        Step start and amplitude [m].
+    tolerance : tuple of float, optional
+        (rtol, atol).
+
+    Returns
+    -------
+    list of RobustnessCase
+        One per (sigma1, stiction scale).
+    """
     cases = []
     target = start + size
     for s1 in ROBUSTNESS_SIGMA1:
