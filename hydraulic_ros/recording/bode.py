@@ -62,7 +62,23 @@ class BodeData:
 
 
 def read_bode(path) -> BodeData:
-    """Read and validate a Bode CSV; :class:`RecordingError` with a one-line message on any problem."""
+    """Read and validate a Bode CSV; :class:`RecordingError` with a one-line message on any problem.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        CSV file with the columns ``BODE_COLUMNS`` (frequency [Hz], amplitude ratio, phase [deg]).
+
+    Returns
+    -------
+    BodeData
+        The validated data.
+
+    Raises
+    ------
+    RecordingError
+        One line naming the file, column and row.
+    """
     path = os.fspath(path)
     data, header_line = parse_table(path, BODE_COLUMNS, (), what="Bode")
     f, a, ph = data["f_hz"], data["amplitude_ratio"], data["phase_deg"]
@@ -86,7 +102,23 @@ def read_bode(path) -> BodeData:
 
 
 def thesis_table_path(table: str) -> str:
-    """Path of the packaged thesis table ``"A1"`` (valve) or ``"A2"`` (piston); ``"A.1"`` also accepted."""
+    """Path of the packaged thesis table ``"A1"`` (valve) or ``"A2"`` (piston); ``"A.1"`` also accepted.
+
+    Parameters
+    ----------
+    table : str
+        ``"A1"``/``"A.1"`` (valve) or ``"A2"``/``"A.2"`` (piston).
+
+    Returns
+    -------
+    str
+        Path of the packaged CSV.
+
+    Raises
+    ------
+    ValueError
+        For any other table name.
+    """
     key = str(table).upper().replace(".", "").replace(" ", "")
     if key.startswith("TABLE"):
         key = key[5:]
@@ -96,5 +128,16 @@ def thesis_table_path(table: str) -> str:
 
 
 def read_thesis_table(table: str) -> BodeData:
-    """:func:`read_bode` of :func:`thesis_table_path`."""
+    """:func:`read_bode` of :func:`thesis_table_path`.
+
+    Parameters
+    ----------
+    table : str
+        ``"A1"`` (valve) or ``"A2"`` (piston).
+
+    Returns
+    -------
+    BodeData
+        Frequency [Hz], amplitude ratio, phase [deg].
+    """
     return read_bode(thesis_table_path(table))

@@ -120,6 +120,25 @@ def regularise_sampling(rec: Recording, max_gap: int = MAX_INTERPOLATED_GAP, dt:
     ``Recording.sampling`` of the result says what was done: ``dt_s``, ``jitter_rms_s``,
     ``jitter_max_s``, ``lost_samples`` (interpolated), ``interpolated_gaps``, ``long_gaps``
     (``[t_before, t_after, lost]``), ``pieces`` and ``kept_piece`` (``[t_start, t_end]``).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    max_gap : int, optional
+        Longest run of lost samples that is interpolated [samples].
+    dt : float, optional
+        Grid step [s] (None: fitted to the stamps).
+
+    Returns
+    -------
+    Recording
+        A new recording on the grid.
+
+    Raises
+    ------
+    RecordingError
+        If there are too few samples, the step is not > 0, or a stamp jitters by more than half a step.
     """
     src = rec.source or "recording"
     t = rec.t
@@ -250,6 +269,25 @@ def find_columns(header, wanted_required, wanted_optional, path: str) -> dict[st
 
     A missing column's message suggests a close unused header name (difflib),
     e.g. ``column 'x_p' missing in rec.csv (found 'xp'; did you mean it?)``.
+
+    Parameters
+    ----------
+    header : sequence of str
+        Header cells.
+    wanted_required, wanted_optional : sequence of str
+        Column names that must and may be present.
+    path : str
+        File name for the messages.
+
+    Returns
+    -------
+    dict of str to int
+        Column name -> index of the columns found.
+
+    Raises
+    ------
+    RecordingError
+        For a missing required or a duplicated column.
     """
     index: dict[str, int] = {}
     for i, name in enumerate(header):
@@ -288,7 +326,29 @@ def parse_table(path: str, required, optional=(), what: str = "recording",
     """Read a CSV table's named columns as float arrays; one-line errors. Returns (columns, header line).
 
     With a ``warnings`` list, a partial last line (a recording cut short) is dropped and a warning
-    appended; without one it is an error like any other bad row."""
+    appended; without one it is an error like any other bad row.
+
+    Parameters
+    ----------
+    path : str
+        CSV file (optionally gzip-compressed).
+    required, optional : sequence of str
+        Column names that must and may be present.
+    what : str, optional
+        What the file is, for the messages (``"recording"``, ``"Bode"``).
+    warnings : list, optional
+        Collects warnings (and allows dropping a partial last line).
+
+    Returns
+    -------
+    tuple
+        (column name -> float array in the file's units, header line number).
+
+    Raises
+    ------
+    RecordingError
+        One line naming the file, row, line and column of the problem.
+    """
     text = _read_text(path, what, warnings)
     header, header_line, rows = _split_table(text, path, what)
     cols = find_columns(header, required, optional, path)
@@ -360,6 +420,24 @@ def validate_recording(rec: Recording, min_duration_s: float = 0.0, *, stroke: f
     Checks, in order: finite values, strictly increasing time, enough samples,
     uniform sampling (every step within ``tolerance`` of the median step),
     ``min_duration_s``, and plainly wrong units (see :mod:`.units`).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    min_duration_s : float, optional
+        Shortest accepted duration [s].
+    stroke : float, optional
+        Cylinder stroke [m], for the position unit check.
+    check_sampling, check_units : bool, optional
+        Run the uniform-sampling and the unit checks.
+    tolerance : float, optional
+        Allowed relative deviation of a time step from the median step [1].
+
+    Raises
+    ------
+    RecordingError
+        For the first failed check.
     """
     src = rec.source or "recording"
     for name, v in rec.to_columns().items():
@@ -410,7 +488,15 @@ def validate_recording(rec: Recording, min_duration_s: float = 0.0, *, stroke: f
 # ----------------------------------------------------------------------------- writing
 
 def atomic_write_text(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same folder and os.replace."""
+    """Write ``text`` to ``path`` via a temporary file in the same folder and os.replace.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file.
+    text : str
+        Its content (UTF-8).
+    """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
@@ -429,7 +515,18 @@ def atomic_write_text(path: str, text: str) -> None:
 
 
 def recording_csv_text(rec: Recording) -> str:
-    """The CSV text of ``rec``: header ``t,u,x_v,x_p,p1,p2[,x_ref][,p_s]``, shortest round-trip floats."""
+    """The CSV text of ``rec``: header ``t,u,x_v,x_p,p1,p2[,x_ref][,p_s]``, shortest round-trip floats.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+
+    Returns
+    -------
+    str
+        The CSV text (SI units).
+    """
     cols = rec.to_columns()
     lists = [v.tolist() for v in cols.values()]
     lines = [",".join(cols)]
@@ -438,7 +535,15 @@ def recording_csv_text(rec: Recording) -> str:
 
 
 def write_recording_csv(rec: Recording, path) -> None:
-    """Write ``rec`` as a recording CSV atomically (tmp file + os.replace), full float precision."""
+    """Write ``rec`` as a recording CSV atomically (tmp file + os.replace), full float precision.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    path : str or os.PathLike
+        Target file.
+    """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):

@@ -21,6 +21,26 @@ def read_recording(path, min_duration_s: float = 0.0, *, stroke: float = units.D
     row interpolated, the longest piece between longer gaps kept; what was done is in
     ``Recording.sampling`` and ``Recording.warnings``).
     Raises :class:`RecordingError` (one line) on any problem.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        CSV file or rosbag2 directory.
+    min_duration_s : float, optional
+        Shortest accepted duration [s].
+    stroke : float, optional
+        Cylinder stroke [m], for the position unit check.
+    check_sampling, check_units : bool, optional
+        Run the uniform-sampling and the unit checks.
+    regularise : bool, optional
+        Put the samples on a uniform grid first.
+    max_gap : int, optional
+        Longest run of lost samples interpolated [samples].
+
+    Returns
+    -------
+    Recording
+        The validated recording (SI units).
     """
     path = os.fspath(path)
     if os.path.isdir(path) or os.path.basename(path) == "metadata.yaml":

@@ -78,7 +78,18 @@ def _storage_plugin(storage: str):
 
 def split_topic(topic: str) -> tuple[str, str] | None:
     """``(namespace, relative name)`` of a graph topic (``/cyl2/joint_states`` -> ``("/cyl2", "joint_states")``),
-    None for other topics."""
+    None for other topics.
+
+    Parameters
+    ----------
+    topic : str
+        Absolute topic name.
+
+    Returns
+    -------
+    tuple of str or None
+        (namespace, relative name).
+    """
     for rel in TOPIC_TYPES:
         if topic.endswith("/" + rel):
             return topic[:-len(rel) - 1] or "/", rel
@@ -87,7 +98,27 @@ def split_topic(topic: str) -> tuple[str, str] | None:
 
 def bag_namespace(topic_names, source: str, namespace: str | None = None) -> str:
     """The graph namespace of a bag's topics: ``namespace`` if given, else the one namespace that has a
-    ``joint_states`` topic (RecordingError for none or several)."""
+    ``joint_states`` topic (RecordingError for none or several).
+
+    Parameters
+    ----------
+    topic_names : iterable of str
+        The bag's topics.
+    source : str
+        Bag name for the message.
+    namespace : str, optional
+        The namespace asked for.
+
+    Returns
+    -------
+    str
+        The namespace (``/`` for the root).
+
+    Raises
+    ------
+    RecordingError
+        If no or several namespaces have a ``joint_states`` topic.
+    """
     if namespace is not None:
         return "/" + namespace.strip("/") if namespace.strip("/") else "/"
     found = sorted({ns for ns, rel in filter(None, map(split_topic, topic_names)) if rel == topics.JOINT_STATES})
@@ -111,6 +142,18 @@ def deserialize(data, msgtype: str):
     rclpy serialises a JointState with empty ``velocity``/``effort`` with 8 bytes
     of trailing alignment that rosbags' strict size check rejects; retry with
     the trailing padding trimmed (or missing padding added).
+
+    Parameters
+    ----------
+    data : bytes-like
+        Serialised message.
+    msgtype : str
+        Message type, e.g. ``"sensor_msgs/msg/JointState"``.
+
+    Returns
+    -------
+    object
+        The rosbags message.
     """
     data = bytes(data)
     try:
@@ -152,6 +195,20 @@ def write_raw_bag(bag_dir, messages: Iterable[tuple[str, str, int, bytes]], stor
     names) to a new bag (``storage``: ``mcap``, as ``ros2 bag record`` writes by default, or ``sqlite3``).
 
     Used by the live recorder to keep exactly what was received. Returns the message count.
+
+    Parameters
+    ----------
+    bag_dir : str or os.PathLike
+        New bag folder.
+    messages : iterable of tuple
+        ``(topic, msgtype, timestamp_ns [ns], data)``.
+    storage : str, optional
+        ``"mcap"`` or ``"sqlite3"``.
+
+    Returns
+    -------
+    int
+        Number of messages written.
     """
     from rosbags.rosbag2 import Writer
 
@@ -175,7 +232,20 @@ def write_raw_bag(bag_dir, messages: Iterable[tuple[str, str, int, bytes]], stor
 
 def recording_messages(rec: Recording, namespace: str = topics.DEFAULT_NAMESPACE):
     """Yield ``(topic, msgtype, timestamp_ns, cdr bytes)`` for ``rec`` in time order (see module doc),
-    topics in ``namespace``."""
+    topics in ``namespace``.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units: positions [m], pressures [Pa], command [V]).
+    namespace : str, optional
+        Graph namespace of the topics.
+
+    Returns
+    -------
+    iterator of tuple
+        ``(topic, msgtype, timestamp_ns [ns], data)``.
+    """
     T = {rel: topics.absolute(rel, namespace) for rel in TOPIC_TYPES}
     ts = TYPESTORE
     JointState = ts.types[JOINT_STATE]
@@ -211,6 +281,17 @@ def write_rosbag(rec: Recording, bag_dir, storage: str = "mcap", namespace: str 
 
     The bag is written to a temporary folder and renamed into place; an
     existing ``bag_dir`` is an error (rosbag2 folders are never overwritten here).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    bag_dir : str or os.PathLike
+        New bag folder (must not exist).
+    storage : str, optional
+        ``"mcap"`` or ``"sqlite3"``.
+    namespace : str, optional
+        Graph namespace of the topics.
     """
     write_raw_bag(bag_dir, recording_messages(rec, namespace), storage=storage)
 
@@ -236,6 +317,25 @@ def recording_from_messages(messages: Iterable[tuple[str, int, object]], source:
     error; otherwise such samples are dropped (with a warning; :func:`fill_short_gaps` then makes up
     short runs of them). Samples at the start or end that
     lack a pressure are always dropped (the recorder started/stopped between messages).
+
+    Parameters
+    ----------
+    messages : iterable of tuple
+        ``(relative topic, receive time [ns], message)``.
+    source : str
+        Name of the bag, for messages and ``Recording.source``.
+    strict : bool, optional
+        Refuse an incomplete sample in the middle.
+
+    Returns
+    -------
+    Recording
+        The recording (SI units), not yet validated.
+
+    Raises
+    ------
+    RecordingError
+        One line, e.g. for an incomplete sample when ``strict``.
     """
     js_stamp, js_recv, x_p, x_v = [], [], [], []
     press = {topics.CHAMBER_1_PRESSURE: {}, topics.CHAMBER_2_PRESSURE: {}}
@@ -345,7 +445,22 @@ def fill_short_gaps(rec: Recording, stamp_ns: np.ndarray, max_missing: int = MAX
     """Fill the samples a live graph lost (a late period of plant_sim, a best-effort message dropped)
     where the stamps stay on the sampling grid: up to ``max_missing`` consecutive samples, measured
     signals linearly interpolated, ``u`` and ``x_ref`` held (what the plant held); a note in
-    ``rec.warnings`` says how many. Longer gaps and off-grid steps are left for validation to report."""
+    ``rec.warnings`` says how many. Longer gaps and off-grid steps are left for validation to report.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    stamp_ns : numpy.ndarray
+        Header stamps of its samples [ns].
+    max_missing : int, optional
+        Longest run of lost samples filled [samples].
+
+    Returns
+    -------
+    Recording
+        The recording with the gaps filled (``rec`` itself when there is nothing to fill).
+    """
     if rec.n < 3:
         return rec
     steps = np.diff(stamp_ns)
@@ -383,7 +498,33 @@ def read_rosbag(bag_dir, min_duration_s: float = 0.0, *, stroke: float = units.D
     """Read a rosbag2 folder (MCAP or sqlite3) of one graph's topics as a validated :class:`Recording`
     (see module doc); ``namespace``: which graph, where the bag holds several. A live graph loses a
     best-effort message now and then: such samples are dropped and short gaps filled (warnings in
-    ``rec.warnings``); ``strict``: refuse a bag with an incomplete sample instead."""
+    ``rec.warnings``); ``strict``: refuse a bag with an incomplete sample instead.
+
+    Parameters
+    ----------
+    bag_dir : str or os.PathLike
+        Bag folder (or its ``metadata.yaml``).
+    min_duration_s : float, optional
+        Shortest accepted duration [s].
+    stroke : float, optional
+        Cylinder stroke [m], for the position unit check.
+    check_sampling, check_units : bool, optional
+        Run the uniform-sampling and the unit checks.
+    strict : bool, optional
+        Refuse a bag with an incomplete sample.
+    namespace : str, optional
+        The graph's namespace (None: the only one).
+
+    Returns
+    -------
+    Recording
+        The validated recording (SI units).
+
+    Raises
+    ------
+    RecordingError
+        One line naming the bag and the problem.
+    """
     from rosbags.rosbag2 import Reader
 
     bag_dir = os.fspath(bag_dir)

@@ -29,6 +29,20 @@ def pressure_unit_problem(name: str, values, other=None) -> str | None:
     pressurised rig in bar (~14), psi (~200) or MPa (~1.4). An unpressurised
     rig in Pa reads ~0 (exactly, in simulation) or exceeds 2000 through sensor
     noise (2e3 Pa std, docs/design/plant_model.md), so it is not flagged.
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+    values : array_like
+        The channel [expected Pa].
+    other : array_like, optional
+        The other chamber's channel [expected Pa].
+
+    Returns
+    -------
+    str or None
+        The problem, or None.
     """
     v = np.asarray(values, dtype=float)
     if v.size == 0:
@@ -46,6 +60,20 @@ def position_unit_problem(name: str, values, stroke: float = DEFAULT_STROKE) -> 
 
     Flags positions beyond 3 strokes (or beyond 2 m): a 0.1524 m stroke in mm
     reads up to ~152.
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+    values : array_like
+        The channel [expected m].
+    stroke : float, optional
+        Cylinder stroke [m].
+
+    Returns
+    -------
+    str or None
+        The problem, or None.
     """
     peak = _peak(values)
     if peak > min(2.0, 3.0 * stroke):
@@ -55,7 +83,22 @@ def position_unit_problem(name: str, values, stroke: float = DEFAULT_STROKE) -> 
 
 
 def voltage_unit_problem(name: str, values, limit: float = VOLT_LIMIT) -> str | None:
-    """``"x_v reaches 250 V, way outside +-12 V ..."`` or None (valve signals are +-10 V)."""
+    """``"x_v reaches 250 V, way outside +-12 V ..."`` or None (valve signals are +-10 V).
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+    values : array_like
+        The channel [expected V].
+    limit : float, optional
+        Largest plausible magnitude [V].
+
+    Returns
+    -------
+    str or None
+        The problem, or None.
+    """
     peak = _peak(values)
     if peak > limit:
         return (f"{name} reaches {peak:.6g} V, way outside +-{limit:g} V "
