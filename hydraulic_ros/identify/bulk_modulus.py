@@ -31,7 +31,33 @@ from .common import IdentificationError, IdentResult, linear_lsq, noise_std, odd
 
 def identify_bulk_modulus(recordings, params, xv_min: float = 0.3, window_s: float = 0.201,
                           edge_s: float = 0.1, bias_correction: bool = True) -> IdentResult:
-    """Least squares of eq. 3.28-3.29 over the positive-valve samples of all recordings."""
+    """Least squares of eq. 3.28-3.29 over the positive-valve samples of all recordings.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        Sinusoidal open-loop recordings (SI units).
+    params : PlantParameters
+        Plant model (areas [m^2], dead volumes [m^3], supply pressure [Pa], stroke [m]).
+    xv_min : float, optional
+        Smallest spool position used [V].
+    window_s : float, optional
+        Savitzky-Golay window of the pressure derivative [s].
+    edge_s : float, optional
+        Samples left out at each edge of a used stretch [s].
+    bias_correction : bool, optional
+        Correct the errors-in-variables bias of the fit.
+
+    Returns
+    -------
+    IdentResult
+        ``beta`` [Pa] and ``Cv`` [m^3/(s V sqrt(Pa))] with standard errors.
+
+    Raises
+    ------
+    IdentificationError
+        Without positive-valve samples, or when the fit is not physical.
+    """
     A1 = params.area_1
     Vd1 = params["dead_volume_1"]
     Xs, Ys, used = [], [], []

@@ -194,6 +194,24 @@ def sg_derivative(y, dt: float, window_s: float = 0.05, order: int = 1, polyorde
     that are locally polynomial, and the white-noise gain of the first
     derivative falls as ``window^-1.5`` (no phase lag, unlike a low-pass
     filtered difference).
+
+    Parameters
+    ----------
+    y : array_like
+        Signal, sampled every ``dt``.
+    dt : float
+        Sample interval [s].
+    window_s : float, optional
+        Filter window [s].
+    order : int, optional
+        Derivative order.
+    polyorder : int, optional
+        Degree of the local polynomial.
+
+    Returns
+    -------
+    numpy.ndarray
+        The derivative [unit of y / s^order].
     """
     y = np.asarray(y, dtype=float)
     w = odd_window(round(window_s / dt), at_least=polyorder + 2, at_most=y.size)
@@ -203,14 +221,42 @@ def sg_derivative(y, dt: float, window_s: float = 0.05, order: int = 1, polyorde
 
 
 def sg_smooth(y, dt: float, window_s: float = 0.05, polyorder: int = 3) -> np.ndarray:
-    """Savitzky-Golay smoothing of ``y`` over ``window_s`` seconds."""
+    """Savitzky-Golay smoothing of ``y`` over ``window_s`` seconds.
+
+    Parameters
+    ----------
+    y : array_like
+        Signal, sampled every ``dt``.
+    dt : float
+        Sample interval [s].
+    window_s : float, optional
+        Filter window [s].
+    polyorder : int, optional
+        Degree of the local polynomial.
+
+    Returns
+    -------
+    numpy.ndarray
+        The smoothed signal [unit of y].
+    """
     y = np.asarray(y, dtype=float)
     w = odd_window(round(window_s / dt), at_least=polyorder + 2, at_most=y.size)
     return savgol_filter(y, w, polyorder, mode="interp")
 
 
 def noise_std(y) -> float:
-    """White-noise standard deviation of ``y`` from its third differences (signal-insensitive)."""
+    """White-noise standard deviation of ``y`` from its third differences (signal-insensitive).
+
+    Parameters
+    ----------
+    y : array_like
+        Signal.
+
+    Returns
+    -------
+    float
+        Noise std [unit of y] (0 for fewer than 6 samples).
+    """
     d = np.diff(np.asarray(y, dtype=float), 3)
     if d.size < 3:
         return 0.0
@@ -220,7 +266,20 @@ def noise_std(y) -> float:
 
 def lsq_stderr(sol, n_params: int | None = None) -> np.ndarray:
     """Standard errors of a ``scipy.optimize.least_squares`` solution: ``sqrt(diag(s^2 (J^T J)^-1))``,
-    ``s^2 = SSR/(n - p)``. Parameters at an active bound get their unconstrained error."""
+    ``s^2 = SSR/(n - p)``. Parameters at an active bound get their unconstrained error.
+
+    Parameters
+    ----------
+    sol : scipy.optimize.OptimizeResult
+        Result of ``least_squares`` (``jac``, ``fun``).
+    n_params : int, optional
+        Number of parameters (default: the Jacobian's columns).
+
+    Returns
+    -------
+    numpy.ndarray
+        Standard errors, in the units of the fitted variables.
+    """
     J = np.atleast_2d(sol.jac)
     n, p = J.shape
     p = n_params or p
@@ -234,7 +293,20 @@ def lsq_stderr(sol, n_params: int | None = None) -> np.ndarray:
 
 
 def linear_lsq(X, Y):
-    """Ordinary least squares ``X a = Y``: (a, standard errors, residual rms)."""
+    """Ordinary least squares ``X a = Y``: (a, standard errors, residual rms).
+
+    Parameters
+    ----------
+    X : array_like
+        (n, p) design matrix.
+    Y : array_like
+        (n,) observations.
+
+    Returns
+    -------
+    tuple
+        (coefficients (p,), standard errors (p,), residual RMS [unit of Y]).
+    """
     X = np.atleast_2d(np.asarray(X, float))
     Y = np.asarray(Y, float)
     a, *_ = np.linalg.lstsq(X, Y, rcond=None)
@@ -246,7 +318,22 @@ def linear_lsq(X, Y):
 
 
 def constant_runs(u, min_len: int, tol: float = 1e-6):
-    """``[(i0, i1), ...]`` half-open index runs where ``u`` stays within ``tol`` of the run's first value."""
+    """``[(i0, i1), ...]`` half-open index runs where ``u`` stays within ``tol`` of the run's first value.
+
+    Parameters
+    ----------
+    u : array_like
+        Signal, e.g. the valve command [V].
+    min_len : int
+        Shortest run kept [samples].
+    tol : float, optional
+        Allowed deviation from the run's first value [unit of u].
+
+    Returns
+    -------
+    list of tuple of int
+        (i0, i1) per run.
+    """
     u = np.asarray(u, float)
     runs = []
     i0 = 0
@@ -260,7 +347,20 @@ def constant_runs(u, min_len: int, tol: float = 1e-6):
 
 
 def driving_force(rec, params) -> np.ndarray:
-    """``p1 A1 - p2 A2 - m g`` (eq. 5.4 / 5.17), N: the friction at zero acceleration."""
+    """``p1 A1 - p2 A2 - m g`` (eq. 5.4 / 5.17), N: the friction at zero acceleration.
+
+    Parameters
+    ----------
+    rec : Recording
+        Recording with ``p1``, ``p2`` [Pa].
+    params : PlantParameters
+        Areas [m^2], mass [kg], gravity [m/s^2].
+
+    Returns
+    -------
+    numpy.ndarray
+        Driving force per sample [N].
+    """
     return rec.p1 * params.area_1 - rec.p2 * params.area_2 - params["mass"] * params["gravity"]
 
 

@@ -19,7 +19,24 @@ FRICTION_STEP_AMPLITUDES = (0.2, 0.3, 0.5, 0.8, 1.1, 1.6, 2.4, 3.5, 5.0, 7.0, 10
 
 
 def step_command(amplitude: float, duration: float, t_step: float = 0.1, dt: float = DT) -> np.ndarray:
-    """Valve step eq. 3.9: 0 before ``t_step``, ``amplitude`` V after."""
+    """Valve step eq. 3.9: 0 before ``t_step``, ``amplitude`` V after.
+
+    Parameters
+    ----------
+    amplitude : float
+        Step height [V].
+    duration : float
+        Length [s].
+    t_step : float, optional
+        Time of the step [s].
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Command per sample [V].
+    """
     n = int(round(duration / dt))
     u = np.zeros(n)
     u[int(round(t_step / dt)):] = amplitude
@@ -27,14 +44,50 @@ def step_command(amplitude: float, duration: float, t_step: float = 0.1, dt: flo
 
 
 def staircase_command(levels, hold: float, t_first: float = 0.1, dt: float = DT) -> np.ndarray:
-    """Successive valve steps: 0 V for ``t_first``, then each level for ``hold`` s."""
+    """Successive valve steps: 0 V for ``t_first``, then each level for ``hold`` s.
+
+    Parameters
+    ----------
+    levels : iterable of float
+        Command levels [V].
+    hold : float
+        Time per level [s].
+    t_first : float, optional
+        Time at 0 V first [s].
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Command per sample [V].
+    """
     parts = [np.zeros(int(round(t_first / dt)))]
     parts += [np.full(int(round(hold / dt)), float(a)) for a in levels]
     return np.concatenate(parts)
 
 
 def pulse_command(amplitude: float, width: float, duration: float, t_start: float = 0.1, dt: float = DT) -> np.ndarray:
-    """Valve pulse eq. 3.14: ``amplitude`` V for ``width`` s starting at ``t_start``."""
+    """Valve pulse eq. 3.14: ``amplitude`` V for ``width`` s starting at ``t_start``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Pulse height [V].
+    width : float
+        Pulse length [s].
+    duration : float
+        Length [s].
+    t_start : float, optional
+        Start of the pulse [s].
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Command per sample [V].
+    """
     n = int(round(duration / dt))
     u = np.zeros(n)
     i0 = int(round(t_start / dt))
@@ -43,7 +96,26 @@ def pulse_command(amplitude: float, width: float, duration: float, t_start: floa
 
 
 def ramp_command(rate: float, duration: float, t_start: float = 0.1, u_end: float | None = None, dt: float = DT):
-    """Slow valve ramp (5.2.1, 5.3): 0 V until ``t_start``, then ``rate`` V/s (held at ``u_end`` if given)."""
+    """Slow valve ramp (5.2.1, 5.3): 0 V until ``t_start``, then ``rate`` V/s (held at ``u_end`` if given).
+
+    Parameters
+    ----------
+    rate : float
+        Ramp rate [V/s].
+    duration : float
+        Length [s].
+    t_start : float, optional
+        Start of the ramp [s].
+    u_end : float, optional
+        Level the ramp stops at [V] (None: no limit).
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Command per sample [V].
+    """
     t = np.arange(int(round(duration / dt))) * dt
     u = np.clip(t - t_start, 0.0, None) * rate
     if u_end is not None:
@@ -52,14 +124,56 @@ def ramp_command(rate: float, duration: float, t_start: float = 0.1, u_end: floa
 
 
 def sine_command(amplitude: float, freq_hz: float, duration: float, offset: float = 0.0, dt: float = DT):
-    """Sinusoidal open-loop test (3.5): ``offset + amplitude sin(2 pi f t)``."""
+    """Sinusoidal open-loop test (3.5): ``offset + amplitude sin(2 pi f t)``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude [V].
+    freq_hz : float
+        Frequency [Hz].
+    duration : float
+        Length [s].
+    offset : float, optional
+        Offset [V].
+    dt : float, optional
+        Sample interval [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Command per sample [V].
+    """
     t = np.arange(int(round(duration / dt))) * dt
     return offset + amplitude * np.sin(2 * np.pi * freq_hz * t)
 
 
 def simulate_recording(params, u, initial_position: float = 0.02, sensors: SensorModel | None = None,
                        seed: int = 0, source: str = "synthetic", n_sub: int = 2) -> Recording:
-    """Simulate the open-loop command ``u`` on ``params`` and return a noisy :class:`Recording`."""
+    """Simulate the open-loop command ``u`` on ``params`` and return a noisy :class:`Recording`.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    u : array_like
+        Valve command per 1 ms sample [V].
+    initial_position : float, optional
+        Start position at rest [m].
+    sensors : SensorModel, optional
+        Measurement model (None: ``SensorModel.typical()``).
+    seed : int, optional
+        Noise seed.
+    source : str, optional
+        ``Recording.source``.
+    n_sub : int, optional
+        Integrator substeps per sample.
+
+    Returns
+    -------
+    Recording
+        The measured signals (SI units).
+    """
     sensors = SensorModel.typical() if sensors is None else sensors
     r = simulate_open_loop(params, u, dt=DT, initial_position=initial_position, sensors=sensors, seed=seed, n_sub=n_sub)
     cols = r.to_recording_columns()
@@ -72,7 +186,30 @@ def friction_step_set(params, amplitudes, duration: float = 2.0, seed: int = 0, 
                       min_travel: float = 0.006, max_duration: float = 10.0):
     """One valve-step recording per amplitude (thesis 5.2.2), each long enough for a steady segment:
     at least ``duration`` s and ``min_travel`` m of travel (the bristles must saturate, eq. 5.5-5.10),
-    at most ``max_duration`` s and 0.13 m."""
+    at most ``max_duration`` s and 0.13 m.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    amplitudes : iterable of float
+        Valve step heights [V].
+    duration : float, optional
+        Shortest recording [s].
+    seed : int, optional
+        Noise seed of the first recording (then + 1 per recording).
+    initial_position : float, optional
+        Start position [m].
+    min_travel : float, optional
+        Shortest travel [m].
+    max_duration : float, optional
+        Longest recording [s].
+
+    Returns
+    -------
+    list of Recording
+        One per amplitude.
+    """
     recs = []
     for k, a in enumerate(amplitudes):
         # keep inside the stroke: the fastest steps get shorter recordings
@@ -86,7 +223,24 @@ def friction_step_set(params, amplitudes, duration: float = 2.0, seed: int = 0, 
 
 def adc_sensors(stroke: float = 0.1524, bits: int = 16, pressure_range: float = 2.0e6, **kw) -> SensorModel:
     """Typical sensor noise (docs/design/plant_model.md) plus ``bits``-bit quantisation over the ranges of the shared
-    recordings' README: +-10 V (u, x_v), 0..stroke (x_p), 0..``pressure_range`` Pa (p1, p2)."""
+    recordings' README: +-10 V (u, x_v), 0..stroke (x_p), 0..``pressure_range`` Pa (p1, p2).
+
+    Parameters
+    ----------
+    stroke : float, optional
+        Position range [m].
+    bits : int, optional
+        ADC resolution.
+    pressure_range : float, optional
+        Pressure range [Pa].
+    **kw
+        Further ``SensorModel.typical`` overrides (SI units).
+
+    Returns
+    -------
+    SensorModel
+        The measurement model.
+    """
     levels = 2 ** bits
     return SensorModel.typical(quant_x_p=stroke / levels, quant_p1=pressure_range / levels,
                                quant_p2=pressure_range / levels, quant_x_v=20.0 / levels, **kw)
@@ -98,7 +252,36 @@ def friction_step_recordings(params, amplitudes=FRICTION_STEP_AMPLITUDES, both_d
                              t_step: float = 0.3):
     """The friction-steps experiment (shared/recordings README): one open-loop valve step per amplitude from
     rest ``end_margin`` from one end of the stroke (the bottom for positive steps), each until the piston has
-    travelled ``max_travel`` or ``max_duration`` s have passed. Returns [Recording]."""
+    travelled ``max_travel`` or ``max_duration`` s have passed. Returns [Recording].
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The plant.
+    amplitudes : iterable of float, optional
+        Valve step heights [V].
+    both_directions : bool, optional
+        Also the negative steps.
+    sensors : SensorModel, optional
+        Measurement model (None: ``SensorModel.typical()``).
+    seed : int, optional
+        Noise seed of the first recording.
+    n_sub : int, optional
+        Integrator substeps per sample.
+    end_margin : float, optional
+        Start distance from the end of the stroke [m].
+    max_travel : float, optional
+        Travel after which a recording ends [m].
+    max_duration : float, optional
+        Longest recording [s].
+    t_step : float, optional
+        Time of the step [s].
+
+    Returns
+    -------
+    list of Recording
+        One per step.
+    """
     amps = list(amplitudes) + ([-a for a in amplitudes] if both_directions else [])
     recs = []
     for k, a in enumerate(amps):

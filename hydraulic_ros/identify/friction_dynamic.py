@@ -22,7 +22,27 @@ from .stiction import breakaway
 
 
 def sigma0_first_guess(rec, params, i_end):
-    """eq. 5.16-5.17 on samples [0, i_end): (sigma0, z, F)."""
+    """eq. 5.16-5.17 on samples [0, i_end): (sigma0, z, F).
+
+    Parameters
+    ----------
+    rec : Recording
+        Recording of the start of motion (SI units).
+    params : PlantParameters
+        Plant model (alpha0, alpha1 [N], areas, mass).
+    i_end : int
+        End of the pre-sliding samples.
+
+    Returns
+    -------
+    tuple
+        (sigma0 [N/m], z per sample [m], friction change per sample [N]).
+
+    Raises
+    ------
+    IdentificationError
+        If there is no pre-sliding motion.
+    """
     F = driving_force(rec, params)[:i_end]
     v = sg_derivative(rec.x_p, rec.dt, 0.05, 1, 2)[:i_end]
     g = params["alpha0"] + params["alpha1"]  # eq. 5.14
@@ -50,7 +70,33 @@ def _initial_state(rec, params, sigma0):
 
 def identify_friction_dynamic(recordings, params, v_onset: float = 1e-3, after_s: float = 0.0, reach: float = 0.9,
                               progress: Progress | None = None) -> IdentResult:
-    """eq. 5.17 first guess, then simulation matching of the pre-sliding response (sigma0, sigma1)."""
+    """eq. 5.17 first guess, then simulation matching of the pre-sliding response (sigma0, sigma1).
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        Recordings that start at rest (SI units).
+    params : PlantParameters
+        Plant model (the static friction parameters already identified).
+    v_onset : float, optional
+        Velocity that counts as motion [m/s].
+    after_s : float, optional
+        Time kept after the pre-sliding window [s].
+    reach : float, optional
+        Fraction of the breakaway force that ends the window [1].
+    progress : Progress, optional
+        Progress lines.
+
+    Returns
+    -------
+    IdentResult
+        ``sigma0`` [N/m] and ``sigma1`` [N s/m].
+
+    Raises
+    ------
+    IdentificationError
+        If a recording is too short or gives no positive sigma0.
+    """
     progress = progress or Progress("friction-dynamic")
     windows, guesses = [], []
     for r in recordings:

@@ -60,7 +60,24 @@ LABEL_COLOURS = {"steady": "tab:green", "transient": "tab:orange", "pre-sliding"
 
 
 def stribeck(v, alpha0, alpha1, alpha2, v_s):
-    """eq. 5.12: (alpha0 + alpha1 exp(-(v/v_s)^2)) sgn(v) + alpha2 v [N]"""
+    """eq. 5.12: (alpha0 + alpha1 exp(-(v/v_s)^2)) sgn(v) + alpha2 v [N]
+
+    Parameters
+    ----------
+    v : array_like
+        Velocity [m/s].
+    alpha0, alpha1 : float
+        Coulomb and Stribeck levels [N].
+    alpha2 : float
+        Viscous coefficient [N s/m].
+    v_s : float
+        Stribeck velocity [m/s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Friction [N].
+    """
     return (alpha0 + alpha1 * np.exp(-(v / v_s) ** 2)) * np.sign(v) + alpha2 * v
 
 

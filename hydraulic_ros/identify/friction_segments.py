@@ -198,7 +198,20 @@ def recording_signals(rec, params, velocity: PistonVelocity) -> RecordingSignals
 
 
 def momentum_friction(sig: RecordingSignals, i0: int, i1: int):
-    """Mean friction over samples ``[i0, i1]`` by the momentum balance: (mean [N], noise se [N])."""
+    """Mean friction over samples ``[i0, i1]`` by the momentum balance: (mean [N], noise se [N]).
+
+    Parameters
+    ----------
+    sig : RecordingSignals
+        The recording's signals.
+    i0, i1 : int
+        First and last sample.
+
+    Returns
+    -------
+    tuple of float
+        (mean friction [N], its noise standard error [N]).
+    """
     i1 = min(i1, sig.t.size - 1)
     n = i1 - i0
     if n < 1:
@@ -221,7 +234,18 @@ def _mms(v):
 
 
 def speed_text(v) -> str:
-    """A speed [m/s] for a reason text: mm/s below 1 m/s, m/s above."""
+    """A speed [m/s] for a reason text: mm/s below 1 m/s, m/s above.
+
+    Parameters
+    ----------
+    v : float
+        Speed [m/s].
+
+    Returns
+    -------
+    str
+        E.g. ``"2.5 mm/s"``.
+    """
     return f"{v:.3g} m/s" if abs(v) >= 1.0 else _mms(v)
 
 
@@ -333,7 +357,22 @@ def _slip_bursts(v, vstd, dt, min_travel, x, noise_x):
 
 
 def classify_recording(sig: RecordingSignals, scales: BristleScales, min_window_s: float = 0.05):
-    """Label every constant-command window of one recording (module doc); returns [FrictionSegment]."""
+    """Label every constant-command window of one recording (module doc); returns [FrictionSegment].
+
+    Parameters
+    ----------
+    sig : RecordingSignals
+        The recording's signals.
+    scales : BristleScales
+        Length scales of the current friction estimate.
+    min_window_s : float, optional
+        Shortest window [s].
+
+    Returns
+    -------
+    list of FrictionSegment
+        The labelled segments.
+    """
     dt = sig.dt
     n = sig.t.size
     v = sig.velocity.v

@@ -59,7 +59,18 @@ class PistonVelocity:
 
 
 def quantisation_step(x) -> float:
-    """Smallest step between distinct position values [m] (0 for unquantised data)."""
+    """Smallest step between distinct position values [m] (0 for unquantised data).
+
+    Parameters
+    ----------
+    x : array_like
+        Positions [m].
+
+    Returns
+    -------
+    float
+        Step [m].
+    """
     u = np.unique(np.asarray(x, float))
     if u.size < 3:
         return 0.0
@@ -71,7 +82,18 @@ def quantisation_step(x) -> float:
 
 
 def position_noise(x) -> float:
-    """Position noise std [m]: white noise from third differences, at least the quantisation's."""
+    """Position noise std [m]: white noise from third differences, at least the quantisation's.
+
+    Parameters
+    ----------
+    x : array_like
+        Positions [m].
+
+    Returns
+    -------
+    float
+        Noise std [m], at least 1e-9 m.
+    """
     return max(noise_std(x), quantisation_step(x) / np.sqrt(12.0), 1e-9)
 
 

@@ -89,7 +89,36 @@ MISFIT_LIMIT = 4.0
 @njit(cache=True, error_model="numpy")
 def window_friction_integrals(v_mid, dt, z0, bounds, x_int, alpha0, alpha1, alpha2, v_s, sigma0, sigma1):
     """Integral of the LuGre force eq. 5.7 over each window ``[bounds[i], bounds[i+1]]`` [N s]:
-    ``sigma0 int z dt + sigma1 (z_b - z_a) + alpha2 (x_b - x_a)``, z along eq. 5.5 (trapezoidal int z dt)."""
+    ``sigma0 int z dt + sigma1 (z_b - z_a) + alpha2 (x_b - x_a)``, z along eq. 5.5 (trapezoidal int z dt).
+
+    Parameters
+    ----------
+    v_mid : numpy.ndarray
+        Velocity per sample interval [m/s].
+    dt : float
+        Sample interval [s].
+    z0 : float
+        Bristle deflection at the start [m].
+    bounds : numpy.ndarray
+        Window boundaries [sample indices].
+    x_int : numpy.ndarray
+        Position travelled per sample [m].
+    alpha0, alpha1 : float
+        Coulomb and Stribeck levels [N].
+    alpha2 : float
+        Viscous coefficient [N s/m].
+    v_s : float
+        Stribeck velocity [m/s].
+    sigma0 : float
+        Bristle stiffness [N/m].
+    sigma1 : float
+        Bristle damping [N s/m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Integral per window [N s].
+    """
     m = bounds.shape[0] - 1
     out = np.empty(m)
     z = z0
@@ -116,7 +145,20 @@ def window_friction_integrals(v_mid, dt, z0, bounds, x_int, alpha0, alpha1, alph
 def soft_l1_residual(r, c):
     """Residuals ``rt`` with ``rt^2 = 2 c^2 (sqrt(1 + (r/c)^2) - 1)``: the soft-L1 loss applied to ``r`` alone
     (quadratic below ``c``, linear above), so the windows that span an unresolved slip lose their grip while
-    the steady blocks keep their full weight."""
+    the steady blocks keep their full weight.
+
+    Parameters
+    ----------
+    r : array_like
+        Residuals [1].
+    c : float
+        Scale where the loss turns linear [1].
+
+    Returns
+    -------
+    numpy.ndarray
+        Transformed residuals [1].
+    """
     r = np.asarray(r, float)
     return np.sign(r) * c * np.sqrt(2.0 * (np.sqrt(1.0 + (r / c) ** 2) - 1.0))
 
@@ -167,7 +209,24 @@ class MomentumWindows:
 
 
 def momentum_windows(sig: RecordingSignals, segments, window_s: float = WINDOW_S, d_ps: float = 0.0):
-    """Windows of the integrated balance over the dynamic segments (transient, pre-sliding, stick-slip)."""
+    """Windows of the integrated balance over the dynamic segments (transient, pre-sliding, stick-slip).
+
+    Parameters
+    ----------
+    sig : RecordingSignals
+        The recording's signals.
+    segments : list of FrictionSegment
+        Its labelled segments.
+    window_s : float, optional
+        Window length [s].
+    d_ps : float, optional
+        Pre-sliding distance [m]: a recording that starts moving uses windows only after 3 of it.
+
+    Returns
+    -------
+    MomentumWindows
+        The windows, measured integrals [N s] and their noise [N s].
+    """
     dt = sig.dt
     n = sig.t.size
     v = sig.velocity.v

@@ -21,7 +21,18 @@ SCALE_NOTE = "recordings converted with the DTR-451 LVDT scale 14 V / 0.1524 m =
 
 
 def k_from_bode(bode):
-    """``K`` and its standard error from ``|G| = K/omega`` (eq. 3.8)."""
+    """``K`` and its standard error from ``|G| = K/omega`` (eq. 3.8).
+
+    Parameters
+    ----------
+    bode : BodeData
+        Piston Bode data (amplitude ratio in LVDT V per valve V).
+
+    Returns
+    -------
+    tuple of float
+        (K [LVDT V/(V s)], its standard error [LVDT V/(V s)], mean phase [deg]).
+    """
     lk = np.log(bode.amplitude_ratio * bode.omega)
     k = float(np.exp(lk.mean()))
     se = float(k * lk.std(ddof=1) / np.sqrt(lk.size)) if lk.size > 1 else float("nan")
@@ -37,7 +48,27 @@ def _fit_line(t, x):
 
 
 def k_from_recording(rec, settle_s: float = 0.3, steady_s: float = 0.3):
-    """(method, K, stderr, detail) for a step (eq. 3.13) or pulse (eq. 3.16) recording."""
+    """(method, K, stderr, detail) for a step (eq. 3.13) or pulse (eq. 3.16) recording.
+
+    Parameters
+    ----------
+    rec : Recording
+        Step or pulse recording.
+    settle_s : float, optional
+        Time after the step left out [s].
+    steady_s : float, optional
+        Shortest steady part used [s].
+
+    Returns
+    -------
+    tuple
+        (method, K [LVDT V/(V s)], stderr [LVDT V/(V s)], detail).
+
+    Raises
+    ------
+    IdentificationError
+        If the command is zero or there is no usable step or pulse.
+    """
     u = rec.u
     dt = rec.dt
     nz = np.flatnonzero(np.abs(u) > 1e-6)
@@ -70,7 +101,25 @@ def k_from_recording(rec, settle_s: float = 0.3, steady_s: float = 0.3):
 
 
 def identify_piston_gain(bodes=(), recordings=()) -> IdentResult:
-    """``K`` from Bode data sets and/or step/pulse recordings; the YAML is not changed (K is not a model parameter)."""
+    """``K`` from Bode data sets and/or step/pulse recordings; the YAML is not changed (K is not a model parameter).
+
+    Parameters
+    ----------
+    bodes : sequence of BodeData, optional
+        Piston Bode data sets.
+    recordings : sequence of Recording, optional
+        Step or pulse recordings.
+
+    Returns
+    -------
+    IdentResult
+        ``K`` [LVDT V/(V s)] and ``K_m_per_Vs`` [m/(V s)].
+
+    Raises
+    ------
+    IdentificationError
+        If neither is given.
+    """
     out = IdentResult("piston-gain")
     rows = []
     for b in bodes:

@@ -17,7 +17,24 @@ from .common import IdentificationError, IdentResult, driving_force, noise_std, 
 
 
 def motion_onset(rec, v_onset: float = 1e-3, hold_s: float = 0.02, window_s: float = 0.05):
-    """Index of motion onset (first sustained ``|v| > v_onset``), or None; also returns the velocity."""
+    """Index of motion onset (first sustained ``|v| > v_onset``), or None; also returns the velocity.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (SI units).
+    v_onset : float, optional
+        Velocity that counts as motion [m/s].
+    hold_s : float, optional
+        How long it must last [s].
+    window_s : float, optional
+        Velocity filter window [s].
+
+    Returns
+    -------
+    tuple
+        (index or None, velocity per sample [m/s]).
+    """
     v = sg_derivative(rec.x_p, rec.dt, window_s=window_s, polyorder=2)
     fast = np.abs(v) > v_onset
     n_hold = max(int(round(hold_s / rec.dt)), 1)
@@ -32,7 +49,29 @@ def breakaway(rec, params, v_onset: float = 1e-3, drop: float = 0.1):
     Breakaway = the peak of the friction before it first falls by more than
     ``drop`` (relative, at least 10 N) below its running maximum while the
     piston moves (the slip, Stribeck drop); without such a fall, the peak over
-    the recording once the piston has started to move."""
+    the recording once the piston has started to move.
+
+    Parameters
+    ----------
+    rec : Recording
+        Slow-ramp recording (SI units).
+    params : PlantParameters
+        Plant model (areas, mass).
+    v_onset : float, optional
+        Velocity that counts as motion [m/s].
+    drop : float, optional
+        Relative fall that marks the slip [1].
+
+    Returns
+    -------
+    tuple
+        (stiction [N], breakaway time [s], start position [m], stderr [N], index).
+
+    Raises
+    ------
+    IdentificationError
+        If the command is zero or the piston never moves.
+    """
     if np.max(np.abs(rec.u)) < 1e-6:
         raise IdentificationError(f"recording {rec.source}: the valve command is zero throughout, no ramp")
     i_on, v = motion_onset(rec, v_onset)
@@ -53,7 +92,22 @@ def breakaway(rec, params, v_onset: float = 1e-3, drop: float = 0.1):
 
 
 def identify_stiction(recordings, params, v_onset: float = 1e-3) -> IdentResult:
-    """Breakaway force per slow-ramp recording and their mean (``stiction_N``); compare alpha0 + alpha1."""
+    """Breakaway force per slow-ramp recording and their mean (``stiction_N``); compare alpha0 + alpha1.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        Slow-ramp recordings.
+    params : PlantParameters
+        Plant model.
+    v_onset : float, optional
+        Velocity that counts as motion [m/s].
+
+    Returns
+    -------
+    IdentResult
+        ``stiction_N`` [N], the mean breakaway force.
+    """
     rows = [(r, *breakaway(r, params, v_onset)) for r in recordings]
     out = IdentResult("stiction")
     vals = np.array([abs(x[1]) for x in rows])

@@ -21,17 +21,60 @@ DB3 = 1.0 / np.sqrt(2.0)
 
 
 def g_first_order(w, tau):
-    """eq. 3.2"""
+    """eq. 3.2
+
+    Parameters
+    ----------
+    w : array_like
+        Angular frequency [rad/s].
+    tau : float
+        Time constant [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response [1].
+    """
     return 1.0 / (1j * w * tau + 1.0)
 
 
 def g_first_order_delay(w, tau, tau_d):
-    """eq. 3.3"""
+    """eq. 3.3
+
+    Parameters
+    ----------
+    w : array_like
+        Angular frequency [rad/s].
+    tau : float
+        Time constant [s].
+    tau_d : float
+        Delay [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response [1].
+    """
     return np.exp(-1j * w * tau_d) / (1j * w * tau + 1.0)
 
 
 def g_two_lag(w, tau, tau_d):
-    """eq. 3.6 (Pade-like lag for the delay, eq. 3.5)"""
+    """eq. 3.6 (Pade-like lag for the delay, eq. 3.5)
+
+    Parameters
+    ----------
+    w : array_like
+        Angular frequency [rad/s].
+    tau : float
+        Time constant [s].
+    tau_d : float
+        Delay time constant [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response [1].
+    """
     s = 1j * w
     return 1.0 / (tau * tau_d * s * s + (tau + tau_d) * s + 1.0)
 
@@ -46,7 +89,20 @@ def _bandwidth_model(fun, *args):
 
 
 def bandwidth_from_data(f_hz, amp) -> float:
-    """First -3 dB crossing of the measured amplitude ratio, log-interpolated (Hz)."""
+    """First -3 dB crossing of the measured amplitude ratio, log-interpolated (Hz).
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequencies [Hz].
+    amp : array_like
+        Amplitude ratio [1].
+
+    Returns
+    -------
+    float
+        Bandwidth [Hz] (nan without a crossing).
+    """
     below = np.flatnonzero(amp < DB3)
     if below.size == 0 or below[0] == 0:
         return float("nan")
@@ -57,7 +113,23 @@ def bandwidth_from_data(f_hz, amp) -> float:
 
 
 def identify_valve_frf(bode) -> IdentResult:
-    """Fit eq. 3.2 and eq. 3.3 to a valve Bode data set; report eq. 3.6 with the eq. 3.3 constants."""
+    """Fit eq. 3.2 and eq. 3.3 to a valve Bode data set; report eq. 3.6 with the eq. 3.3 constants.
+
+    Parameters
+    ----------
+    bode : BodeData
+        Valve Bode data.
+
+    Returns
+    -------
+    IdentResult
+        ``tau``, ``tau_d`` [s] and the bandwidth [Hz].
+
+    Raises
+    ------
+    IdentificationError
+        With fewer than 3 frequencies.
+    """
     if bode.n < 3:
         raise IdentificationError(f"Bode data {bode.source}: {bode.n} frequencies, need at least 3")
     w = bode.omega
