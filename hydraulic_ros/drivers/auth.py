@@ -64,6 +64,21 @@ def load_key(path: str | None = None) -> bytes:
     :func:`generate_key_file` writes). Raises :class:`~hydraulic_ros.exceptions.AuthenticationError`
     (one line naming the file) if it is missing, readable or writable by group or others (mode
     ``& 0o077``: chmod 600 it), or not such a key.
+
+    Parameters
+    ----------
+    path : str, optional
+        Key file (``~`` expanded).
+
+    Returns
+    -------
+    bytes
+        The key.
+
+    Raises
+    ------
+    AuthenticationError
+        As above.
     """
     path = os.path.expanduser(path or default_key_path())
     try:
@@ -87,7 +102,25 @@ def load_key(path: str | None = None) -> bytes:
 
 def generate_key_file(path: str | None = None, nbytes: int = 32) -> str:
     """Write a new random key (``nbytes`` bytes, hex) to ``path`` (None: :func:`default_key_path`)
-    with mode 0600, creating its folder; refuses to overwrite an existing file. Returns the path."""
+    with mode 0600, creating its folder; refuses to overwrite an existing file. Returns the path.
+
+    Parameters
+    ----------
+    path : str, optional
+        Key file to create (``~`` expanded).
+    nbytes : int, optional
+        Key length [bytes], 16..64.
+
+    Returns
+    -------
+    str
+        The path written.
+
+    Raises
+    ------
+    AuthenticationError
+        If the file exists already.
+    """
     path = os.path.expanduser(path or default_key_path())
     folder = os.path.dirname(path)
     if folder:
@@ -102,7 +135,18 @@ def generate_key_file(path: str | None = None, nbytes: int = 32) -> str:
 
 
 def initial_sequence(now_ns: int | None = None) -> int:
-    """The first sequence number of a new session: the wall clock in microseconds."""
+    """The first sequence number of a new session: the wall clock in microseconds.
+
+    Parameters
+    ----------
+    now_ns : int, optional
+        Wall-clock time [ns] (None: ``time.time_ns()``).
+
+    Returns
+    -------
+    int
+        Sequence number [us], as uint64.
+    """
     return (time.time_ns() if now_ns is None else int(now_ns)) // 1000 & _U64
 
 
@@ -193,7 +237,20 @@ def measure_cost(n: int = 20000, channels: int = 5) -> dict:
     """Wall time per datagram of the authentication (``hydraulic-bench daq-auth``): signing a sensor
     datagram, and verifying + judging one as the bridge does (MAC, replay window, echo), against
     packing / unpacking the same datagram without authentication. Returns microseconds per datagram
-    (median of 5 rounds of ``n``) and the datagram sizes in bytes."""
+    (median of 5 rounds of ``n``) and the datagram sizes in bytes.
+
+    Parameters
+    ----------
+    n : int, optional
+        Datagrams per round.
+    channels : int, optional
+        ADC channels per sensor datagram.
+
+    Returns
+    -------
+    dict
+        Times [us per datagram] and sizes [bytes].
+    """
     from statistics import median
 
     from . import protocol as proto

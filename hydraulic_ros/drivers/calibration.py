@@ -56,7 +56,18 @@ def counts_to_volts(counts: int) -> float:
 
 
 def volts_to_counts(volts: float) -> int:
-    """Inverse of :func:`counts_to_volts`, rounded and saturated like a real ADC."""
+    """Inverse of :func:`counts_to_volts`, rounded and saturated like a real ADC.
+
+    Parameters
+    ----------
+    volts : float
+        Input voltage [V].
+
+    Returns
+    -------
+    int
+        ADC reading [counts], -32768 .. 32767 (0 for NaN).
+    """
     if math.isnan(volts):
         return 0
     c = round(volts * ADC_COUNTS_PER_VOLT)
@@ -64,14 +75,38 @@ def volts_to_counts(volts: float) -> int:
 
 
 def clamp_command(volts: float, limit: float = DAC_FULL_SCALE) -> float:
-    """Saturate a valve command to +-limit V; NaN becomes 0 V."""
+    """Saturate a valve command to +-limit V; NaN becomes 0 V.
+
+    Parameters
+    ----------
+    volts : float
+        Requested command [V].
+    limit : float, optional
+        Saturation [V].
+
+    Returns
+    -------
+    float
+        Command [V].
+    """
     if math.isnan(volts):
         return 0.0
     return float(min(limit, max(-limit, volts)))
 
 
 def volts_to_dac(volts: float) -> int:
-    """Clamp to +-10 V and quantise to the nearest of the 4096 DAC codes."""
+    """Clamp to +-10 V and quantise to the nearest of the 4096 DAC codes.
+
+    Parameters
+    ----------
+    volts : float
+        Requested command [V].
+
+    Returns
+    -------
+    int
+        DAC code, 0 .. ``DAC_MAX_CODE``.
+    """
     v = clamp_command(volts)
     return int(min(DAC_MAX_CODE, max(0, round((v + DAC_FULL_SCALE) / DAC_STEP))))
 
@@ -93,7 +128,18 @@ def dac_to_volts(code: int) -> float:
 
 
 def quantise_command(volts: float) -> float:
-    """The voltage the DAC actually produces for a requested command."""
+    """The voltage the DAC actually produces for a requested command.
+
+    Parameters
+    ----------
+    volts : float
+        Requested command [V].
+
+    Returns
+    -------
+    float
+        Output voltage [V].
+    """
     return dac_to_volts(volts_to_dac(volts))
 
 

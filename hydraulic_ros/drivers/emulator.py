@@ -283,7 +283,27 @@ class DeviceEmulator:
 
 
 def query_status(host: str, port: int, timeout: float = 1.0) -> dict:
-    """Ask a running emulator for its status (raises TimeoutError)."""
+    """Ask a running emulator for its status (raises TimeoutError).
+
+    Parameters
+    ----------
+    host : str
+        Emulator address.
+    port : int
+        Its UDP port.
+    timeout : float, optional
+        Longest wait for the reply [s].
+
+    Returns
+    -------
+    dict
+        The status (SI units, :meth:`DeviceEmulator.status`).
+
+    Raises
+    ------
+    TimeoutError
+        Without a reply within ``timeout``.
+    """
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         s.settimeout(timeout)

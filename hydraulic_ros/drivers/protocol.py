@@ -105,7 +105,33 @@ def _check_header(seq: int, t_ns: int, flags: int, seq_max: int = _U32) -> None:
 
 def pack_sensor(seq: int, t_ns: int, counts, flags: int = 0, auth=None, echo: int = 0) -> bytes:
     """The sensor datagram's bytes: version 1, or with ``auth`` (an :class:`~.auth.Authenticator`)
-    version 2 with ``echo`` and the MAC."""
+    version 2 with ``echo`` and the MAC.
+
+    Parameters
+    ----------
+    seq : int
+        Sequence number (uint32; uint64 with ``auth``).
+    t_ns : int
+        Device time [ns].
+    counts : iterable of int
+        ADC readings [counts], one per channel.
+    flags : int, optional
+        ``SENSOR_FLAG_*`` bits.
+    auth : Authenticator, optional
+        Signs the datagram (version 2).
+    echo : int, optional
+        The peer's newest sequence number (version 2).
+
+    Returns
+    -------
+    bytes
+        The datagram.
+
+    Raises
+    ------
+    ProtocolError
+        If a field is out of range.
+    """
     counts = tuple(int(c) for c in counts)
     _check_header(seq, t_ns, flags, _U32 if auth is None else _U64)
     if not 1 <= len(counts) <= MAX_CHANNELS:
@@ -134,7 +160,22 @@ def _refuse_mixed(data: bytes, auth, what: str) -> None:
 
 def unpack_sensor(data: bytes, min_channels: int = N_CHANNELS, auth=None) -> SensorDatagram:
     """Parse and check a sensor datagram (``auth``: verify its MAC first, version 2 only). Raises
-    ProtocolError, or AuthenticationError for a forged or unsigned one."""
+    ProtocolError, or AuthenticationError for a forged or unsigned one.
+
+    Parameters
+    ----------
+    data : bytes
+        The received datagram.
+    min_channels : int, optional
+        Fewest channels accepted.
+    auth : Authenticator, optional
+        Verifies the MAC (None: version 1 only).
+
+    Returns
+    -------
+    SensorDatagram
+        Sequence, device time [ns], counts, flags, echo.
+    """
     if len(data) >= 5 and data[:4] == SENSOR_MAGIC:
         _refuse_mixed(data, auth, "sensor")
     if auth is not None:
@@ -167,7 +208,33 @@ def unpack_sensor(data: bytes, min_channels: int = N_CHANNELS, auth=None) -> Sen
 
 
 def pack_command(seq: int, t_ns: int, dac_code: int, flags: int = 0, auth=None, echo: int = 0) -> bytes:
-    """The command datagram's bytes: version 1, or with ``auth`` version 2 with ``echo`` and the MAC."""
+    """The command datagram's bytes: version 1, or with ``auth`` version 2 with ``echo`` and the MAC.
+
+    Parameters
+    ----------
+    seq : int
+        Sequence number (uint32; uint64 with ``auth``).
+    t_ns : int
+        Sender time [ns].
+    dac_code : int
+        DAC code, 0 .. ``DAC_MAX_CODE`` (:func:`~.calibration.volts_to_dac`).
+    flags : int, optional
+        ``CMD_FLAG_*`` bits.
+    auth : Authenticator, optional
+        Signs the datagram (version 2).
+    echo : int, optional
+        The peer's newest sequence number (version 2).
+
+    Returns
+    -------
+    bytes
+        The datagram.
+
+    Raises
+    ------
+    ProtocolError
+        If a field is out of range.
+    """
     _check_header(seq, t_ns, flags, _U32 if auth is None else _U64)
     if not 0 <= int(dac_code) <= DAC_MAX_CODE:
         raise ProtocolError(f"DAC code {dac_code} outside 0..{DAC_MAX_CODE}")
@@ -178,7 +245,27 @@ def pack_command(seq: int, t_ns: int, dac_code: int, flags: int = 0, auth=None, 
 
 
 def unpack_command(data: bytes, auth=None) -> CommandDatagram:
-    """Parse and check a command datagram (``auth``: verify its MAC first, version 2 only)."""
+    """Parse and check a command datagram (``auth``: verify its MAC first, version 2 only).
+
+    Parameters
+    ----------
+    data : bytes
+        The received datagram.
+    auth : Authenticator, optional
+        Verifies the MAC (None: version 1 only).
+
+    Returns
+    -------
+    CommandDatagram
+        Sequence, time [ns], DAC code, flags, echo.
+
+    Raises
+    ------
+    ProtocolError
+        For a malformed datagram.
+    AuthenticationError
+        For a forged or unsigned one.
+    """
     if len(data) >= 5 and data[:4] == COMMAND_MAGIC:
         _refuse_mixed(data, auth, "command")
     if auth is not None:

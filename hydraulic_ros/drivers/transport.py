@@ -64,7 +64,22 @@ class DriverStats:
 
 
 def calibrate(dgram: proto.SensorDatagram, cal: Calibration, receive_time: float) -> DaqSample:
-    """Raw ADC counts -> SI sample."""
+    """Raw ADC counts -> SI sample.
+
+    Parameters
+    ----------
+    dgram : SensorDatagram
+        The decoded sensor datagram.
+    cal : Calibration
+        Channel calibrations.
+    receive_time : float
+        Monotonic receive time [s].
+
+    Returns
+    -------
+    DaqSample
+        x_p [m], x_v [V], p1, p2, p_supply [Pa gauge], loop faults.
+    """
     v = [counts_to_volts(c) for c in dgram.counts]
     faults = tuple(name for name, t, ch in (("p1_loop", cal.p1, proto.CH_P1), ("p2_loop", cal.p2, proto.CH_P2),
                                             ("supply_loop", cal.supply, proto.CH_SUPPLY)) if t.fault(v[ch]))
