@@ -48,7 +48,18 @@ def _deserialize(b, msg_type):
 
 
 def parse_pressure_raw(b) -> tuple[int, int, float]:
-    """``(sec, nanosec, pa)`` of a serialized sensor_msgs/FluidPressure (``raw=True`` subscription)."""
+    """``(sec, nanosec, pa)`` of a serialized sensor_msgs/FluidPressure (``raw=True`` subscription).
+
+    Parameters
+    ----------
+    b : bytes
+        The serialized message (CDR; other than little-endian it is deserialized by rclpy).
+
+    Returns
+    -------
+    tuple
+        (sec [s], nanosec [ns], pressure [Pa]).
+    """
     if b[:2] != _CDR_LE:
         from sensor_msgs.msg import FluidPressure
 
@@ -60,7 +71,18 @@ def parse_pressure_raw(b) -> tuple[int, int, float]:
 
 
 def parse_stamp_raw(b) -> tuple[int, int]:
-    """``(sec, nanosec)`` of the header stamp of any serialized stamped message."""
+    """``(sec, nanosec)`` of the header stamp of any serialized stamped message.
+
+    Parameters
+    ----------
+    b : bytes
+        The serialized message (CDR; other than little-endian it is deserialized by rclpy).
+
+    Returns
+    -------
+    tuple of int
+        (sec [s], nanosec [ns]).
+    """
     if b[:2] != _CDR_LE:
         return _STAMP_BE.unpack_from(b, 4)
     return _STAMP.unpack_from(b, 4)
@@ -68,7 +90,19 @@ def parse_stamp_raw(b) -> tuple[int, int]:
 
 def parse_joint_state_raw(b):
     """``(sec, nanosec, names, position, velocity, effort)`` of a serialized sensor_msgs/JointState
-    (tuples of str / float)."""
+    (tuples of str / float).
+
+    Parameters
+    ----------
+    b : bytes
+        The serialized message (CDR; other than little-endian it is deserialized by rclpy).
+
+    Returns
+    -------
+    tuple
+        (sec [s], nanosec [ns], names, position, velocity, effort); for this package's joints position
+        is (x_p [m], x_v [V]).
+    """
     if b[:2] != _CDR_LE:
         from sensor_msgs.msg import JointState
 
@@ -143,7 +177,20 @@ def serialize_float64_multiarray(values, label: str = "") -> bytes:
     """std_msgs/Float64MultiArray as CDR bytes, with one ``layout.dim`` (``label``, size = stride =
     len(values)) if ``label`` is given, else none; what rclpy's serialize_message gives except in the
     padding bytes (zeros here, left uninitialised there), without building the message objects
-    (60 us per diagnostics message in the controller's loop, 3 us as bytes)."""
+    (60 us per diagnostics message in the controller's loop, 3 us as bytes).
+
+    Parameters
+    ----------
+    values : sequence of float
+        The data (SI units, e.g. the controller's diagnostics).
+    label : str, optional
+        Label of the one layout dimension (e.g. ``stamp=SEC.NANOSEC``); empty: no dimension.
+
+    Returns
+    -------
+    bytes
+        The CDR message.
+    """
     n = len(values)
     parts = [_CDR_LE, b"\x00\x00"]
     if label:
@@ -166,7 +213,18 @@ def serialize_float64_multiarray(values, label: str = "") -> bytes:
 
 
 def parse_float64_multiarray_raw(b) -> tuple[str, tuple]:
-    """``(label of layout.dim[0] or "", data)`` of a serialized std_msgs/Float64MultiArray."""
+    """``(label of layout.dim[0] or "", data)`` of a serialized std_msgs/Float64MultiArray.
+
+    Parameters
+    ----------
+    b : bytes
+        The serialized message (CDR; other than little-endian it is deserialized by rclpy).
+
+    Returns
+    -------
+    tuple
+        (label, data as floats).
+    """
     if b[:2] != _CDR_LE:
         from std_msgs.msg import Float64MultiArray
 

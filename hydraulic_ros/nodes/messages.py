@@ -36,7 +36,22 @@ def _as_stamp(stamp) -> TimeMsg:
 # --- messages ------------------------------------------------------------------------
 def make_joint_state(stamp, x_p: float, x_v: float) -> JointState:
     """``joint_states``: name [piston, spool], position [x_p m, x_v V].
-    ``stamp``: builtin_interfaces/Time, rclpy Time or float seconds."""
+    ``stamp``: builtin_interfaces/Time, rclpy Time or float seconds.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time, rclpy.time.Time or float
+        Sample time (float: [s]).
+    x_p : float
+        Piston position [m].
+    x_v : float
+        Spool position [V].
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+        The message.
+    """
     msg = JointState()
     msg.header.stamp = _as_stamp(stamp)
     msg.name = [topics.PISTON_JOINT, topics.SPOOL_JOINT]
@@ -45,7 +60,18 @@ def make_joint_state(stamp, x_p: float, x_v: float) -> JointState:
 
 
 def parse_joint_state(msg: JointState) -> tuple[float, float, float]:
-    """``(t, x_p, x_v)``; looks the joints up by name. Raises ValueError if absent."""
+    """``(t, x_p, x_v)``; looks the joints up by name. Raises ValueError if absent.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+        The message.
+
+    Returns
+    -------
+    tuple of float
+        (t [s], x_p [m], x_v [V]).
+    """
     names = list(msg.name)
     try:
         x_p = msg.position[names.index(topics.PISTON_JOINT)]
@@ -56,7 +82,24 @@ def parse_joint_state(msg: JointState) -> tuple[float, float, float]:
 
 
 def make_pressure(stamp, pa: float, frame: str, variance: float = 0.0) -> FluidPressure:
-    """FluidPressure in Pa gauge (variance 0 = unknown, as in sensor_msgs)."""
+    """FluidPressure in Pa gauge (variance 0 = unknown, as in sensor_msgs).
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time, rclpy.time.Time or float
+        Sample time (float: [s]).
+    pa : float
+        Pressure [Pa gauge].
+    frame : str
+        ``header.frame_id``, e.g. ``"chamber_1"``.
+    variance : float, optional
+        Variance [Pa^2] (0: unknown).
+
+    Returns
+    -------
+    sensor_msgs.msg.FluidPressure
+        The message.
+    """
     msg = FluidPressure()
     msg.header.stamp = _as_stamp(stamp)
     msg.header.frame_id = frame
@@ -66,13 +109,39 @@ def make_pressure(stamp, pa: float, frame: str, variance: float = 0.0) -> FluidP
 
 
 def parse_pressure(msg: FluidPressure) -> tuple[float, float]:
-    """``(t, pa)``."""
+    """``(t, pa)``.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.FluidPressure
+        The message.
+
+    Returns
+    -------
+    tuple of float
+        (t [s], pressure [Pa]).
+    """
     return stamp_to_float(msg.header.stamp), float(msg.fluid_pressure)
 
 
 def make_estimate(stamp, est, msg: JointState | None = None) -> JointState:
     """``friction_estimate`` from a :class:`~hydraulic_ros.control.runtime.FrictionEstimate`;
-    ``msg``: a message from an earlier call to fill again (names kept)."""
+    ``msg``: a message from an earlier call to fill again (names kept).
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time, rclpy.time.Time or float
+        Sample time (float: [s]).
+    est : FrictionEstimate
+        Position [m], velocity [m/s], bristle state [m] and rate [m/s], forces [N].
+    msg : sensor_msgs.msg.JointState, optional
+        Message to fill again.
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+        The message.
+    """
     if msg is None:
         msg = JointState()
         msg.name = [topics.PISTON_JOINT, topics.BRISTLE_JOINT]

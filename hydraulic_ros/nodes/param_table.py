@@ -347,7 +347,18 @@ class ParamTable:
 def plant_model_params(rebuild: str = "model") -> tuple[Param, ...]:
     """The plant constants of :mod:`hydraulic_ros.model.parameters` (reference and extension specs) as
     table entries; defaults from the package's ``config/hydraulic_ros.yaml`` (pass
-    :func:`plant_defaults` to :meth:`ParamTable.declare`)."""
+    :func:`plant_defaults` to :meth:`ParamTable.declare`).
+
+    Parameters
+    ----------
+    rebuild : str, optional
+        Builder group of the entries.
+
+    Returns
+    -------
+    tuple of Param
+        One entry per plant parameter (SI units, ranges of its ``Spec``).
+    """
     from ..model.parameters import ALL_SPECS
 
     return tuple(Param(s.name, float, s.default, s.description, s.unit, low=s.low,
@@ -366,7 +377,23 @@ def plant_defaults() -> dict:
 
 
 def build_plant_parameters(values: Mapping):
-    """The validated :class:`~hydraulic_ros.model.parameters.PlantParameters` of a node's values."""
+    """The validated :class:`~hydraulic_ros.model.parameters.PlantParameters` of a node's values.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values by name (SI units).
+
+    Returns
+    -------
+    PlantParameters
+        The plant model.
+
+    Raises
+    ------
+    ParameterError
+        If the values are not a valid plant.
+    """
     from ..model.parameters import PARAMETER_NAMES, PlantParameters
 
     return PlantParameters.from_dict({k: values[k] for k in PARAMETER_NAMES}, source="ROS parameters")
@@ -374,7 +401,20 @@ def build_plant_parameters(values: Mapping):
 
 def sensor_params(names: Iterable[str] | None = None, rebuild: str = "sensor") -> tuple[Param, ...]:
     """The sensor-chain parameters of :data:`hydraulic_ros.model.sensors.SENSOR_PARAMETERS` (all, or
-    ``names``) as table entries, neutral defaults."""
+    ``names``) as table entries, neutral defaults.
+
+    Parameters
+    ----------
+    names : iterable of str, optional
+        Which parameters (None: all).
+    rebuild : str, optional
+        Builder group of the entries.
+
+    Returns
+    -------
+    tuple of Param
+        The entries (SI units).
+    """
     from ..model.sensors import SENSOR_PARAMETERS
 
     out = []
@@ -386,7 +426,18 @@ def sensor_params(names: Iterable[str] | None = None, rebuild: str = "sensor") -
 
 
 def build_sensor_artefacts(values: Mapping):
-    """The :class:`~hydraulic_ros.model.sensors.SensorArtefacts` of a node's values."""
+    """The :class:`~hydraulic_ros.model.sensors.SensorArtefacts` of a node's values.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values by name (offsets [Pa], gains [1], lag [s], quadratic [1/m], centre [m]).
+
+    Returns
+    -------
+    SensorArtefacts
+        The artefacts.
+    """
     from ..model.sensors import SensorArtefacts
 
     return SensorArtefacts.from_parameters(values)

@@ -182,7 +182,24 @@ def reader_matched(node, publisher, reader_node: str = "smc_controller", durabil
     The first half of the start handshake (``setpoint``, the lockstep driver's ``hold``): wait for it
     with a transient-local reader, publish, then ``publisher.wait_for_all_acked``. A transient-local
     reader that the writer has matched gets the sample whatever the order of discovery, and its
-    acknowledgement means it has it."""
+    acknowledgement means it has it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The publishing node.
+    publisher : rclpy.publisher.Publisher
+        Its publisher.
+    reader_node : str, optional
+        Name of the node whose subscription is waited for.
+    durability : rclpy.qos.DurabilityPolicy, optional
+        Durability the subscription must have.
+
+    Returns
+    -------
+    bool
+        Whether the handshake's first half is complete.
+    """
     infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
     return publisher.get_subscription_count() >= len(infos) and any(
         i.node_name == reader_node and (durability is None or i.qos_profile.durability == durability) for i in infos)

@@ -78,7 +78,18 @@ _PROCESS_LATENCY_REQUEST: CpuWakeupLatency | None = None
 
 def hold_cpu_wakeup_latency(us: int = 0) -> bool:
     """:class:`CpuWakeupLatency` for the rest of this process's life (a node's ``main()``); False
-    where not permitted. The kernel drops the request when the process exits."""
+    where not permitted. The kernel drops the request when the process exits.
+
+    Parameters
+    ----------
+    us : int, optional
+        Wake-up latency requested [us].
+
+    Returns
+    -------
+    bool
+        Whether the request is held.
+    """
     global _PROCESS_LATENCY_REQUEST
     if _PROCESS_LATENCY_REQUEST is None or _PROCESS_LATENCY_REQUEST.fd is None:
         _PROCESS_LATENCY_REQUEST = CpuWakeupLatency(us)
@@ -87,7 +98,18 @@ def hold_cpu_wakeup_latency(us: int = 0) -> bool:
 
 def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:
     """Opt-in :func:`hold_cpu_wakeup_latency` from ``$HYDRAULIC_ROS_CPU_LATENCY_US`` (an integer >= 0;
-    unset or empty: no request)."""
+    unset or empty: no request).
+
+    Parameters
+    ----------
+    var : str, optional
+        Environment variable.
+
+    Returns
+    -------
+    bool
+        Whether a request is held.
+    """
     val = os.environ.get(var, "").strip()
     if not val:
         return False
@@ -100,7 +122,18 @@ def apply_cpu_latency_from_env(var: str = CPU_LATENCY_ENV) -> bool:
 
 def apply_rt_priority_from_env(var: str = RT_PRIORITY_ENV) -> int:
     """Opt-in SCHED_FIFO: if ``$HYDRAULIC_ROS_RT_PRIORITY`` is 1..99, switch this thread to it *before*
-    rclpy.init. Returns the priority applied (0: none; failures, e.g. no CAP_SYS_NICE, are ignored)."""
+    rclpy.init. Returns the priority applied (0: none; failures, e.g. no CAP_SYS_NICE, are ignored).
+
+    Parameters
+    ----------
+    var : str, optional
+        Environment variable.
+
+    Returns
+    -------
+    int
+        The priority applied, 0: none.
+    """
     try:
         prio = int(os.environ.get(var, "0") or 0)
     except ValueError:

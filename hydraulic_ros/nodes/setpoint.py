@@ -54,7 +54,20 @@ TRAJECTORY_STEP = 0.01  # s between setpoint_trajectory samples (the controller 
 
 
 def sine_sample(opts, t: float) -> tuple[float, float, float, float]:
-    """``offset + A sin(omega t + phase)`` and its first three derivatives at t (s from the start)."""
+    """``offset + A sin(omega t + phase)`` and its first three derivatives at t (s from the start).
+
+    Parameters
+    ----------
+    opts : argparse.Namespace
+        ``amplitude`` [m], ``omega`` [rad/s], ``phase`` [rad], ``offset`` [m].
+    t : float
+        Time since the start [s].
+
+    Returns
+    -------
+    tuple of float
+        (x_d [m], x_d' [m/s], x_d'' [m/s^2], x_d''' [m/s^3]).
+    """
     a, w = opts.amplitude, opts.omega
     ph = w * t + opts.phase
     s, c = math.sin(ph), math.cos(ph)

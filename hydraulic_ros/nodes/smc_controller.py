@@ -128,7 +128,18 @@ def gain_params() -> tuple[Param, ...]:
 
 
 def estimator_params(rate_name: str) -> tuple[Param, ...]:
-    """The estimator's settings (the controller's own estimator and the friction_estimator node)."""
+    """The estimator's settings (the controller's own estimator and the friction_estimator node).
+
+    Parameters
+    ----------
+    rate_name : str
+        Name of the node's sample-rate parameter [Hz] (bounds the observer bandwidth).
+
+    Returns
+    -------
+    tuple of Param
+        ``velocity_estimator``, ``observer_bandwidth`` [rad/s], ``velocity_filter_time_constant`` [s].
+    """
     return (
         Param("velocity_estimator", str, "observer", "velocity estimator: observer (kinematic (x, v, a) observer on the "
               "LVDT) or filtered_derivative (thesis 1/(tau s + 1))", choices=tuple(VELOCITY_METHODS), rebuild="estimator"),
@@ -238,7 +249,18 @@ def _stamp_of(sample) -> float:
 
 
 def trajectory_stamp(lab: str) -> float | None:
-    """Sample time (s) from a setpoint trajectory's ``layout.dim[0].label``, ``stamp=SEC.NANOSEC``."""
+    """Sample time (s) from a setpoint trajectory's ``layout.dim[0].label``, ``stamp=SEC.NANOSEC``.
+
+    Parameters
+    ----------
+    lab : str
+        The label.
+
+    Returns
+    -------
+    float or None
+        The time [s], or None if the label carries none.
+    """
     k = label_stamp(lab)
     return None if k is None else k[0] + k[1] * 1e-9
 

@@ -82,6 +82,18 @@ def run_node(node_factory: Callable[[], object], args=None) -> int:
 
     Returns the process exit code: 0 after SIGINT/SIGTERM or a normal end, 2
     (with one line on stderr) when the node cannot start.
+
+    Parameters
+    ----------
+    node_factory : callable
+        Builds the node (after ``rclpy.init``).
+    args : list of str, optional
+        Command-line arguments for rclpy (None: ``sys.argv``).
+
+    Returns
+    -------
+    int
+        The exit code.
     """
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
