@@ -136,13 +136,35 @@ def spread(per_seed: dict, worst: str = "abs") -> dict:
 
 # -- identification --------------------------------------------------------------------------------
 def fluid_truth(base):
-    """The true plant of the bulk-modulus runs: ``base`` with beta and Cv off by :data:`FLUID_TRUTH_SCALE`."""
+    """The true plant of the bulk-modulus runs: ``base`` with beta and Cv off by :data:`FLUID_TRUTH_SCALE`.
+
+    Parameters
+    ----------
+    base : PlantParameters
+        The parameters the tool is given.
+
+    Returns
+    -------
+    PlantParameters
+        The true plant (beta [Pa] and Cv [m^3/(s V sqrt(Pa))] scaled).
+    """
     return base.replace(**{k: s * base[k] for k, s in FLUID_TRUTH_SCALE.items()})
 
 
 def fluid_recordings(seed: int):
     """The bulk-modulus sweep's inputs for ``seed``: (base parameters the tool gets, true plant,
-    the two sine recordings through 16-bit ADCs)."""
+    the two sine recordings through 16-bit ADCs).
+
+    Parameters
+    ----------
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    tuple
+        (PlantParameters, PlantParameters, list of Recording).
+    """
     from ..identify import experiments as E
     from ..model.parameters import load_parameters
 
@@ -233,7 +255,23 @@ def friction_errors(result, truth: dict) -> dict:
 def shared_folder(path: str | None = None) -> str:
     """The shared recordings folder (``--shared-recordings``, ``$HYDRAULIC_ROS_SHARED_RECORDINGS``,
     ``../shared/recordings`` or the suite's copy ``test/data/shared_recordings`` under the working
-    directory); one line naming where it looked if none has ``friction-steps``."""
+    directory); one line naming where it looked if none has ``friction-steps``.
+
+    Parameters
+    ----------
+    path : str, optional
+        The folder given on the command line.
+
+    Returns
+    -------
+    str
+        The folder.
+
+    Raises
+    ------
+    CliError
+        If none of the candidates has ``friction-steps``.
+    """
     cands = [path] if path else [os.environ.get("HYDRAULIC_ROS_SHARED_RECORDINGS"), os.path.join("..", "shared", "recordings"),
                                  os.path.join("test", "data", "shared_recordings")]
     cands = [c for c in cands if c]
@@ -506,7 +544,18 @@ THESIS_STEP_EFFECTS = ({"valve_null_bias": 0.12}, {"deadband_width": 0.25})
 
 def compensation_sweep(n_seeds: int = 8) -> dict:
     """Every effect of :data:`COMPENSATION_EFFECTS` on the passive plant, and those of
-    :data:`THESIS_STEP_EFFECTS` on the thesis plant, over seeds ``1 .. n_seeds``."""
+    :data:`THESIS_STEP_EFFECTS` on the thesis plant, over seeds ``1 .. n_seeds``.
+
+    Parameters
+    ----------
+    n_seeds : int, optional
+        Seeds per effect.
+
+    Returns
+    -------
+    dict
+        ``seeds``, the per-effect results of each section (``effects``, ``thesis_plant``), ``wall_s`` [s].
+    """
     t0 = time.perf_counter()
     seeds = list(range(COMPENSATION_SEED0, COMPENSATION_SEED0 + n_seeds))
     out = {"seeds": seeds}

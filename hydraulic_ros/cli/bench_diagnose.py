@@ -10,7 +10,22 @@ def run_diagnose_benchmark(duration: float = 30.0, seed: int = 11, effects=None)
     """Returns {"wall_s", "recording_s", "ratio", "candidates", "verdict", ...} (JIT warmed up first).
 
     ``effects``: None = the shipped catalogue (what ``hydraulic-diagnose`` tries by default),
-    "all" = every effect module, shipped and experimental, or a list of names."""
+    "all" = every effect module, shipped and experimental, or a list of names.
+
+    Parameters
+    ----------
+    duration : float, optional
+        Length of the generated recording [s].
+    seed : int, optional
+        Noise seed.
+    effects : None, str or list of str, optional
+        Effects tried, as above.
+
+    Returns
+    -------
+    dict
+        Wall time [s], recording length [s], their ratio, candidates and verdict.
+    """
     from ..diagnose import effects as eff
     from ..diagnose.engine import diagnose
     from ..diagnose.generator import generate
@@ -44,7 +59,20 @@ the same 2 kPa rms, and isolated spikes of 20 noise levels, one in 5000 samples 
 
 def sensor_chain(sensors: str, hum: bool):
     """The generator's sensor chain of a study: ``white`` (independent white noise, as the thesis model)
-    or ``rig`` (:data:`RIG_SENSORS`); 1 kPa of 60 Hz hum when ``hum``."""
+    or ``rig`` (:data:`RIG_SENSORS`); 1 kPa of 60 Hz hum when ``hum``.
+
+    Parameters
+    ----------
+    sensors : str
+        ``"white"`` or ``"rig"``.
+    hum : bool
+        Add 1 kPa of 60 Hz hum to the pressures.
+
+    Returns
+    -------
+    object
+        The generator's sensor chain (SI units).
+    """
     from ..diagnose.generator import SensorChain
 
     return SensorChain(hum_amplitude=1000.0 if hum else 0.0, **(RIG_SENSORS if sensors == "rig" else {}))
@@ -71,7 +99,28 @@ def run_false_alarm_study(count: int = 40, first_seed: int = 100, duration: floa
     sliding-mode and proportional loops alternating in fours, 60 Hz hum on every third, ``sensors``
     ``white`` or ``rig`` (:func:`sensor_chain`). A false alarm is any verdict but ``none``. Returns the
     rate, the largest held-out gain of any candidate (against the verdict's significance of 100) and
-    every case."""
+    every case.
+
+    Parameters
+    ----------
+    count : int, optional
+        Number of recordings.
+    first_seed : int, optional
+        Seed of the first.
+    duration : float, optional
+        Length of each [s].
+    workers : int, optional
+        Worker processes.
+    log : callable, optional
+        Progress lines.
+    sensors : str, optional
+        ``"white"`` or ``"rig"``.
+
+    Returns
+    -------
+    dict
+        Rate, largest held-out gain and the cases.
+    """
     import sys
 
     from .processes import single_threaded_pool
@@ -136,7 +185,24 @@ def _pair_case(args):
 def classify_pair(truth: set, verdict: str, named: list, between: list) -> str:
     """``right`` (both named, nothing else), ``partly`` (one named or an ambiguous verdict naming one
     of them, nothing wrong), ``wrong`` (any named effect outside the pair) or ``missed`` (none or
-    unexplained)."""
+    unexplained).
+
+    Parameters
+    ----------
+    truth : set of str
+        The two effects in the recording.
+    verdict : str
+        The verdict's effect (or ``ambiguous``, ``none``, ...).
+    named : list of str
+        Effects the report names.
+    between : list of str
+        Effects an ambiguous verdict is between.
+
+    Returns
+    -------
+    str
+        ``right``, ``partly``, ``wrong`` or ``missed``.
+    """
     if any(n not in truth for n in named) or (verdict not in ("none", "unexplained", "ambiguous") and verdict not in truth):
         return "wrong"
     if set(named) == truth:
@@ -150,7 +216,28 @@ def run_pair_study(count: int | None = None, first_seed: int = 300, duration: fl
                    sensors: str = "rig", log=None) -> dict:
     """The diagnosis on two-effect recordings from the project's generator (:data:`PAIRS`, the model off
     by 10 %, ``sensors`` as :func:`sensor_chain`, sliding-mode and proportional loops alternating).
-    Returns the counts of right, partly right, wrong and missed verdicts, and every case."""
+    Returns the counts of right, partly right, wrong and missed verdicts, and every case.
+
+    Parameters
+    ----------
+    count : int, optional
+        Number of recordings (None: one per pair).
+    first_seed : int, optional
+        Seed of the first.
+    duration : float, optional
+        Length of each [s].
+    workers : int, optional
+        Worker processes.
+    sensors : str, optional
+        ``"white"`` or ``"rig"``.
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    dict
+        Counts and cases.
+    """
     import sys
 
     from .processes import single_threaded_pool
@@ -194,7 +281,30 @@ def run_sweep(set_name: str = "catalogue", seeds: int = 5, first_seed: int = 10,
     """Every case of a proof set (:data:`hydraulic_ros.diagnose.proofs.SETS`: ``catalogue``, ``extreme``,
     ``small``) over ``seeds`` seeds each (``first_seed`` + 100 * case + 0..seeds-1), the generator's
     recordings with the model 10 % off: counts of right / ambiguous / unexplained / none / wrong
-    verdicts, the main parameter's relative error (median, worst) over the right ones, and every run."""
+    verdicts, the main parameter's relative error (median, worst) over the right ones, and every run.
+
+    Parameters
+    ----------
+    set_name : str, optional
+        Proof set.
+    seeds : int, optional
+        Seeds per case.
+    first_seed : int, optional
+        Base seed.
+    duration : float, optional
+        Length of each recording [s].
+    workers : int, optional
+        Worker processes.
+    sensors : str, optional
+        ``"white"`` or ``"rig"``.
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    dict
+        Verdict counts, relative errors [1] and runs.
+    """
     import sys
 
     import numpy as np
@@ -243,7 +353,20 @@ def _shared_case(args):
 
 def shared_truth_check(truth: dict, rep: dict) -> dict:
     """One shared recording's report against its truth file: ``right`` (the effect or an accepted
-    verdict, every ``also`` effect named), and the main parameter's relative error where named."""
+    verdict, every ``also`` effect named), and the main parameter's relative error where named.
+
+    Parameters
+    ----------
+    truth : dict
+        The recording's truth file.
+    rep : dict
+        The diagnosis report (JSON).
+
+    Returns
+    -------
+    dict
+        ``right`` and the main parameter's relative error [1].
+    """
     v = rep["verdict"]
     ok = {truth["effect"]} | set(truth.get("accept", []))
     e = v["effect"]
@@ -263,7 +386,24 @@ def run_shared_study(root: str | None = None, folders=("independent", "structura
     """The diagnosis on every recording of the shared folders the project did not make (default
     ``../shared/recordings`` or ``$HYDRAULIC_ROS_SHARED_RECORDINGS``), each checked against its truth:
     right count per folder, main-parameter errors, the recalibration of the clean ones, and every
-    verdict."""
+    verdict.
+
+    Parameters
+    ----------
+    root : str, optional
+        The shared recordings folder.
+    folders : sequence of str, optional
+        Subfolders studied.
+    workers : int, optional
+        Worker processes.
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    dict
+        Counts, relative errors [1] and verdicts.
+    """
     import json
     import sys
 

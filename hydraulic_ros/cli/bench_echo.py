@@ -47,7 +47,24 @@ def main(args=None) -> int:
 def measure_round_trip(n: int = 2000, rate_hz: float = 1000.0, log_dir: str | None = None,
                        rt_priority: int = 0) -> dict:
     """Ping the echo process ``n`` times at ``rate_hz``; ``{"p50_ms", "p99_ms", "lost"}``.
-    ``rt_priority``: SCHED_FIFO for the echo process and, during the measurement, this thread."""
+    ``rt_priority``: SCHED_FIFO for the echo process and, during the measurement, this thread.
+
+    Parameters
+    ----------
+    n : int, optional
+        Pings.
+    rate_hz : float, optional
+        Ping rate [Hz].
+    log_dir : str, optional
+        Folder of the echo process' log.
+    rt_priority : int, optional
+        SCHED_FIFO priority, 0: none.
+
+    Returns
+    -------
+    dict
+        Round-trip percentiles [ms] and lost pings.
+    """
     import rclpy
     from rclpy.experimental import EventsExecutor
     from std_msgs.msg import Float64

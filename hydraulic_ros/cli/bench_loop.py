@@ -72,14 +72,31 @@ def _warm_numba_cache() -> None:
 
 def estimator_priority(rt_priority: int) -> int:
     """The friction estimator is off the sensor-to-command path (the controller runs its own): below the
-    plant and the controller, so its callbacks never hold a core they need."""
+    plant and the controller, so its callbacks never hold a core they need.
+
+    Parameters
+    ----------
+    rt_priority : int
+        The plant's and controller's SCHED_FIFO priority (0: none).
+
+    Returns
+    -------
+    int
+        The estimator's priority (0: none).
+    """
     return rt_priority if rt_priority <= 0 else max(1, rt_priority - 10)
 
 
 @contextmanager
 def busy_processes(n: int):
     """``n`` CPU-bound processes (``python3 -c 'while 1: pass'``, normal scheduling) for the block; each
-    stopped by its own handle at the end."""
+    stopped by its own handle at the end.
+
+    Parameters
+    ----------
+    n : int
+        Number of processes.
+    """
     procs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"], start_new_session=True) for _ in range(int(n))]
     try:
         yield procs
@@ -348,7 +365,21 @@ def _free_ports(n: int) -> list[int]:
 def run_lockstep_benchmark(sim_seconds: float = 8.0, cpu_latency_us: int = 0) -> dict:
     """Steady-state speed of the lockstep graph (plant_sim lockstep, friction_estimator, smc_controller,
     the recorder of graph_demo.LockstepGraph): a 20 mm step, 0.5 s of start-up, then ``sim_seconds``
-    timed. ``cpu_latency_us`` >= 0: the driver holds the wake-up latency request (its default)."""
+    timed. ``cpu_latency_us`` >= 0: the driver holds the wake-up latency request (its default).
+
+    Parameters
+    ----------
+    sim_seconds : float, optional
+        Simulated time measured [s].
+    cpu_latency_us : int, optional
+        Wake-up latency requested [us] (< 0: none).
+
+    Returns
+    -------
+    dict
+        Simulated and wall times [s], real-time factor [1], samples recorded, latency request [us],
+        load average.
+    """
     _warm_numba_cache()
     from .graph_demo import LockstepGraph
 

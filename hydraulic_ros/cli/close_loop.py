@@ -72,7 +72,23 @@ def effect_names() -> tuple[str, ...]:
 
 
 def effect_parameters(effect: str) -> dict:
-    """plant_sim's parameters that hide ``effect`` ({} for ``none``); one line naming an unknown effect."""
+    """plant_sim's parameters that hide ``effect`` ({} for ``none``); one line naming an unknown effect.
+
+    Parameters
+    ----------
+    effect : str
+        Effect name.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value (SI units).
+
+    Raises
+    ------
+    CliError
+        For an unknown effect.
+    """
     from ..exceptions import CliError
     from ..model.parameters import ParameterError, default_config_path, read_parameter_file
 
@@ -185,7 +201,20 @@ def _tracking(g: LockstepGraph, t0: float, t_end: float) -> tuple[dict, np.ndarr
 
 
 def tracking_metrics(t, x_p) -> tuple[dict, np.ndarray, np.ndarray]:
-    """({"step", "sine"} metrics, x_p, reference) of one run of the references (t from 0)."""
+    """({"step", "sine"} metrics, x_p, reference) of one run of the references (t from 0).
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    x_p : array_like
+        Piston position [m].
+
+    Returns
+    -------
+    tuple
+        (metrics: step times [s] and errors [m], sine errors [m]; x_p [m]; reference [m]).
+    """
     t, x = np.asarray(t, float), np.asarray(x_p, float)
     ms = t < STEP_DURATION - 1e-9
     ref = np.where(ms, TARGET, sine_reference(t, STEP_DURATION, SINE_OFFSET))
@@ -195,7 +224,20 @@ def tracking_metrics(t, x_p) -> tuple[dict, np.ndarray, np.ndarray]:
 def load_into_controller(g: LockstepGraph, path: str) -> tuple[dict, dict, str | None]:
     """Load the parameter file ``path`` into the running controller in one atomic request.
     Returns (loaded {name: {old, new}}, not_loaded {name: reason}, refused reason or None); only
-    values that differ from the controller's are sent, keys it does not declare are not."""
+    values that differ from the controller's are sent, keys it does not declare are not.
+
+    Parameters
+    ----------
+    g : LockstepGraph
+        The running graph.
+    path : str
+        Parameter file (SI units).
+
+    Returns
+    -------
+    tuple
+        (loaded, not_loaded, refused).
+    """
     from .param import file_parameters, from_parameter_value, get_parameters, list_parameters, set_parameters
 
     target = g.node_name(CONTROLLER)
@@ -236,7 +278,37 @@ def run_close_the_loop(effect: str, out_dir: str | None = None, *, sigma1: float
     """One cycle (module docstring). ``sigma1`` [N s/m] sets the bristle damping of the plant and
     of the controller's model alike (a rig with other seals; None: the configuration's 1e4, which is
     22.5x the LuGre passivity bound). ``out_dir`` receives the recording, the diagnosis report, the
-    written parameter file, ``close_the_loop.json`` and the figure."""
+    written parameter file, ``close_the_loop.json`` and the figure.
+
+    Parameters
+    ----------
+    effect : str
+        Effect hidden in plant_sim.
+    out_dir : str, optional
+        Output folder (None: a temporary one).
+    sigma1 : float, optional
+        Bristle damping [N s/m].
+    identification_eta : float, optional
+        Reaching gain of the identification run [m/s^3].
+    plots : bool, optional
+        Write the figure.
+    noise_seed : int, optional
+        Sensor noise seed.
+    max_speed : float, optional
+        Largest real-time factor of the lockstep run [1].
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    CycleResult
+        The cycle.
+
+    Raises
+    ------
+    CliError, GraphError
+        For an unknown effect or a graph that fails.
+    """
     from ..recording import write_recording_csv
 
     log, t_wall, hidden, out_dir, common = _start(effect, out_dir, sigma1, log)
@@ -380,7 +452,30 @@ def run_close_the_loop_in_process(effect: str, out_dir: str | None = None, *, si
     (what the controller's atomic request checks). The sensor chain here is what the simulator's
     SensorModel has: pressure offsets and a first-order LVDT lag (a pressure gain error needs the
     graph); the controller's pressure correction lives in the node, so written sensor keys are
-    reported as not loaded. For the suite: a cycle in ~25 s of CPU instead of ~70 s."""
+    reported as not loaded. For the suite: a cycle in ~25 s of CPU instead of ~70 s.
+
+    Parameters
+    ----------
+    effect : str
+        Effect hidden in the plant.
+    out_dir : str, optional
+        Output folder (None: a temporary one).
+    sigma1 : float, optional
+        Bristle damping [N s/m].
+    identification_eta : float, optional
+        Reaching gain of the identification run [m/s^3].
+    plots : bool, optional
+        Write the figure.
+    noise_seed : int, optional
+        Sensor noise seed.
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    CycleResult
+        The cycle.
+    """
     from ..control.references import Sine
     from ..exceptions import CliError, ParameterError
     from ..model.parameters import PARAMETER_NAMES, PlantParameters, load_parameters, read_parameter_file

@@ -57,7 +57,13 @@ class _PrefixedWarnings(logging.Handler):
 
 def show_warnings(prog: str) -> None:
     """Make the package's warnings (LuGre passivity, a recording's dropped partial line, ...) visible
-    on stderr as one line each, ``PROG: warning: ...``. Idempotent; every command calls it first."""
+    on stderr as one line each, ``PROG: warning: ...``. Idempotent; every command calls it first.
+
+    Parameters
+    ----------
+    prog : str
+        The command's name.
+    """
     root = logging.getLogger("hydraulic_ros")
     for h in list(root.handlers):
         if isinstance(h, _PrefixedWarnings):
@@ -79,6 +85,20 @@ def run_cli(func, argv=None, prog: str | None = None) -> int:
     The message is always one line. ``prog``: the command's name in those lines (default: the
     program's file name). Usage errors of the argument parser (:class:`OneLineParser`) are one line,
     exit 2, too.
+
+    Parameters
+    ----------
+    func : callable
+        The command, ``func(argv) -> int``.
+    argv : list of str, optional
+        Its arguments (None: ``sys.argv[1:]``).
+    prog : str, optional
+        The command's name.
+
+    Returns
+    -------
+    int
+        The exit code.
     """
     from ..exceptions import GraphError, HydraulicRosError, IntegrationError
 

@@ -92,7 +92,21 @@ def main_impl(argv=None) -> int:
 
 def write_outputs(result, out: str, write_params: str | None = None, source: str = "", plots: bool = True) -> None:
     """Write a diagnosis' report (and its parameter file) through a temporary folder, then move it in
-    place: nothing half-written on failure."""
+    place: nothing half-written on failure.
+
+    Parameters
+    ----------
+    result : DiagnosisResult
+        The diagnosis.
+    out : str
+        Output folder.
+    write_params : str, optional
+        Parameter file to write (SI units).
+    source : str, optional
+        The recording's name, for the report.
+    plots : bool, optional
+        Write the figures.
+    """
     from ..diagnose.parameter_file import write_parameters
     from ..diagnose.report import write_report
 

@@ -60,28 +60,107 @@ SINE = {"amplitude": THESIS_SINE.amplitude, "omega": THESIS_SINE.omega, "phase":
 
 
 def step_metrics(t, x, start: float, target: float, t_step: float = 0.0) -> dict:
-    """:func:`hydraulic_ros.sim.metrics.step_metrics` of a step from ``start`` to ``target`` [m]."""
+    """:func:`hydraulic_ros.sim.metrics.step_metrics` of a step from ``start`` to ``target`` [m].
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    x : array_like
+        Piston position [m].
+    start, target : float
+        Positions before and after the step [m].
+    t_step : float, optional
+        Time of the step [s].
+
+    Returns
+    -------
+    dict
+        Settling time [s], overshoot [%], errors [m].
+    """
     return metrics.step_metrics(t, x, target, target - start, t_step=t_step)
 
 
 def sine_metrics(t, x, ref) -> dict:
-    """:func:`hydraulic_ros.sim.metrics.tracking_metrics` after the sine's first second."""
+    """:func:`hydraulic_ros.sim.metrics.tracking_metrics` after the sine's first second.
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    x, ref : array_like
+        Position and reference [m].
+
+    Returns
+    -------
+    dict
+        ``rms_error_m``, ``max_error_m`` [m].
+    """
     return metrics.tracking_metrics(t, x, ref, skip_s=1.0)
 
 
 def sine_reference(t, t0: float, offset: float):
-    """The thesis sine (:data:`~hydraulic_ros.control.references.THESIS_SINE`) with ``offset`` [m] from ``t0`` [s]."""
+    """The thesis sine (:data:`~hydraulic_ros.control.references.THESIS_SINE`) with ``offset`` [m] from ``t0`` [s].
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    t0 : float
+        Start of the sine [s].
+    offset : float
+        Offset [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        x_d [m].
+    """
     return dataclasses.replace(THESIS_SINE, offset=offset, t0=t0).value(t)
 
 
 def sine_derivatives(t, t0: float, offset: float):
-    """(n, 4): the thesis sine and its first three derivatives at t (started at t0)."""
+    """(n, 4): the thesis sine and its first three derivatives at t (started at t0).
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    t0 : float
+        Start of the sine [s].
+    offset : float
+        Offset [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 4): x_d [m], x_d' [m/s], x_d'' [m/s^2], x_d''' [m/s^3].
+    """
     return dataclasses.replace(THESIS_SINE, offset=offset, t0=t0).derivatives(t)
 
 
 def in_process_metrics(params=None, gains=None, step_duration: float = 4.0, sine_duration: float = 12.0,
                        start: float = 0.05, n_sub: int = 2) -> dict:
-    """The same metrics from :func:`simulate_closed_loop` (analytic references)."""
+    """The same metrics from :func:`simulate_closed_loop` (analytic references).
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+        Plant (None: the default).
+    gains : SlidingModeGains, optional
+        Gains (None: the demo's).
+    step_duration, sine_duration : float, optional
+        Lengths of the step and sine parts [s].
+    start : float, optional
+        Start position [m].
+    n_sub : int, optional
+        Integrator substeps per sample.
+
+    Returns
+    -------
+    dict
+        Step and sine metrics (times [s], errors [m]).
+    """
     from ..control.references import Sine, Step
     from ..model.parameters import load_parameters
     from ..sim.closed_loop import simulate_closed_loop
@@ -113,7 +192,32 @@ def replay(setpoints, start: float = 0.05, params=None, gains_schedule=None, dt:
     """In-process twin of the lockstep graph: per sample k, measure -> estimator -> law with
     ``setpoints[k]`` held (derivatives 0) -> plant advances dt. ``references``: an (n, 4) array of
     (x_d and its first three derivatives) per sample used instead (the controller with a setpoint trajectory);
-    ``gains_schedule``: {k: gains} from sample k on. Returns (x_p per sample, u per sample)."""
+    ``gains_schedule``: {k: gains} from sample k on. Returns (x_p per sample, u per sample).
+
+    Parameters
+    ----------
+    setpoints : array_like
+        Setpoint per sample [m].
+    start : float, optional
+        Start position [m].
+    params : PlantParameters, optional
+        Plant (None: the default).
+    gains_schedule : dict, optional
+        Sample index -> gains.
+    dt : float, optional
+        Sample interval [s].
+    n_sub : int, optional
+        Integrator substeps per sample.
+    estimator : numpy.ndarray, optional
+        Estimator configuration.
+    references : numpy.ndarray, optional
+        (n, 4) references [m, m/s, m/s^2, m/s^3].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (x_p [m], u [V]) per sample.
+    """
     from ..control.runtime import ControllerCore, FrictionEstimatorCore
     from ..model.parameters import load_parameters
     from ..model.plant import P1, P2, XP
@@ -483,7 +587,33 @@ def run_graph_demo(out_dir: str | None = None, step_duration: float = 4.0, sine_
                    start: float = 0.05, params_file: str | None = None, compare: bool = True,
                    low_latency: bool = True) -> dict:
     """Run the lockstep graph demo; returns the metric dict (plus ``"_run"`` details).
-    ``low_latency``: hold the CPU wake-up latency request while the graph runs (see LockstepGraph)."""
+    ``low_latency``: hold the CPU wake-up latency request while the graph runs (see LockstepGraph).
+
+    Parameters
+    ----------
+    out_dir : str, optional
+        Folder of the recording and figures.
+    step_duration, sine_duration : float, optional
+        Lengths of the step and sine parts [s].
+    start : float, optional
+        Start position [m].
+    params_file : str, optional
+        Plant parameter file.
+    compare : bool, optional
+        Also run the in-process twin and compare.
+    low_latency : bool, optional
+        Hold the wake-up latency request.
+
+    Returns
+    -------
+    dict
+        Metrics (times [s], errors [m]).
+
+    Raises
+    ------
+    GraphError
+        If the graph fails.
+    """
     t_wall = time.monotonic()
     log_dir = out_dir or tempfile.mkdtemp(prefix="hydraulic_graph_")
     os.makedirs(log_dir, exist_ok=True)

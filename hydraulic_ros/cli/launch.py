@@ -35,7 +35,18 @@ PLANTS = ("plant_sim", "hardware_bridge")
 
 
 def package_config(name: str) -> str | None:
-    """``config/NAME`` of the source tree, or of ``share/hydraulic_ros`` in a ROS install."""
+    """``config/NAME`` of the source tree, or of ``share/hydraulic_ros`` in a ROS install.
+
+    Parameters
+    ----------
+    name : str
+        File name in ``config/``.
+
+    Returns
+    -------
+    str or None
+        Its path, or None.
+    """
     from .processes import ROOT
 
     cands = [os.path.join(ROOT, "config", name)]
@@ -49,7 +60,18 @@ def package_config(name: str) -> str | None:
 
 
 def parse_launch_arguments(items) -> dict:
-    """``["namespace:=cyl2", ...]`` -> the argument dict (defaults filled); raises ValueError (one line)."""
+    """``["namespace:=cyl2", ...]`` -> the argument dict (defaults filled); raises ValueError (one line).
+
+    Parameters
+    ----------
+    items : iterable of str
+        ``name:=value`` items.
+
+    Returns
+    -------
+    dict
+        Argument name -> value.
+    """
     out = dict(LAUNCH_ARGUMENTS)
     for it in items:
         name, sep, value = it.partition(":=")
@@ -73,7 +95,18 @@ def parse_launch_arguments(items) -> dict:
 
 def graph_nodes(a: dict) -> list[tuple[str, list[str], dict]]:
     """[(executable, parameter files, parameters)] of the graph for launch arguments ``a`` (the one
-    definition of the graph: ``launch/hydraulic_graph.launch.py`` builds its Node actions from it)."""
+    definition of the graph: ``launch/hydraulic_graph.launch.py`` builds its Node actions from it).
+
+    Parameters
+    ----------
+    a : dict
+        Launch arguments (:func:`parse_launch_arguments`).
+
+    Returns
+    -------
+    list of tuple
+        (executable, parameter files, parameters) per node.
+    """
     lockstep = str(a["lockstep"]).lower() == "true"
     sim = {"use_sim_time": True} if lockstep else {}
     out = []

@@ -23,7 +23,24 @@ ERR = 2
 
 
 def get_state(node, target: str, timeout: float = 5.0, executor=None) -> tuple[str, int]:
-    """(label, id) of ``target``'s current lifecycle state."""
+    """(label, id) of ``target``'s current lifecycle state.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node asked.
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+
+    Returns
+    -------
+    tuple
+        (label, id).
+    """
     from lifecycle_msgs.srv import GetState
 
     res = call_service(node, target, GetState, "get_state", GetState.Request(), timeout, executor)
@@ -31,7 +48,24 @@ def get_state(node, target: str, timeout: float = 5.0, executor=None) -> tuple[s
 
 
 def available_transitions(node, target: str, timeout: float = 5.0, executor=None) -> list[tuple[str, str]]:
-    """[(transition label, goal state label)] available from the current state."""
+    """[(transition label, goal state label)] available from the current state.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node asked.
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+
+    Returns
+    -------
+    list of tuple of str
+        (transition, goal state).
+    """
     from lifecycle_msgs.srv import GetAvailableTransitions
 
     res = call_service(node, target, GetAvailableTransitions, "get_available_transitions", GetAvailableTransitions.Request(),
@@ -41,7 +75,26 @@ def available_transitions(node, target: str, timeout: float = 5.0, executor=None
 
 def change_state(node, target: str, transition: str, timeout: float = 5.0, executor=None) -> bool:
     """Request ``transition`` (a label) of ``target``; True if it succeeded. Raises CliError for a
-    transition that does not exist from the current state."""
+    transition that does not exist from the current state.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node.
+    transition : str
+        Transition label, e.g. ``"activate"``.
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+
+    Returns
+    -------
+    bool
+        Whether it succeeded.
+    """
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
@@ -55,7 +108,20 @@ def change_state(node, target: str, transition: str, timeout: float = 5.0, execu
 
 
 def lifecycle_nodes(node, wait: float = 1.0) -> list[str]:
-    """Full names of the nodes in the graph that offer lifecycle services."""
+    """Full names of the nodes in the graph that offer lifecycle services.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node looking.
+    wait : float, optional
+        Discovery time [s].
+
+    Returns
+    -------
+    list of str
+        The names.
+    """
     time.sleep(wait)  # discovery
     out = []
     for name, ns in node.get_node_names_and_namespaces():

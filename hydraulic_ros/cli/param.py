@@ -60,7 +60,27 @@ def _client(node, target: str, srv_type, name: str, timeout: float, executor=Non
 
 
 def resolve_node_name(node, name: str, timeout: float = 2.0) -> str:
-    """``name`` if it is a full name; for a bare name the one node in the graph that has it."""
+    """``name`` if it is a full name; for a bare name the one node in the graph that has it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node looking.
+    name : str
+        Full or bare node name.
+    timeout : float, optional
+        Discovery time [s].
+
+    Returns
+    -------
+    str
+        The full name.
+
+    Raises
+    ------
+    CliError
+        If several nodes have the bare name.
+    """
     if name.startswith("/"):
         return name.rstrip("/") or name
     end = time.monotonic() + timeout
@@ -199,7 +219,28 @@ def list_parameters(node, target: str, timeout: float = 5.0, executor=None) -> l
 def set_parameters(node, target: str, values: dict, timeout: float = 5.0, executor=None,
                    atomic: bool = False) -> list[tuple[bool, str]]:
     """Set ``values`` (name -> python value, or name -> rcl_interfaces ParameterValue) on ``target``;
-    [(successful, reason)] per parameter (``atomic``: one result for all, repeated)."""
+    [(successful, reason)] per parameter (``atomic``: one result for all, repeated).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node.
+    values : dict
+        Name -> value (SI units).
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+    atomic : bool, optional
+        One all-or-nothing request.
+
+    Returns
+    -------
+    list of tuple
+        (successful, reason).
+    """
     from rcl_interfaces.msg import Parameter, ParameterValue
     from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 
@@ -214,7 +255,20 @@ def set_parameters(node, target: str, values: dict, timeout: float = 5.0, execut
 
 def file_parameters(path: str, target: str) -> dict:
     """name -> ParameterValue of a ROS parameter file for node ``target`` (its ``/**`` section and its
-    own), read by the same rclpy function ``ros2 param load`` uses."""
+    own), read by the same rclpy function ``ros2 param load`` uses.
+
+    Parameters
+    ----------
+    path : str
+        ROS parameter file.
+    target : str
+        Full node name.
+
+    Returns
+    -------
+    dict
+        Name -> ``rcl_interfaces/ParameterValue``.
+    """
     from rclpy.parameter import parameter_dict_from_yaml_file
 
     try:
@@ -230,7 +284,28 @@ def file_parameters(path: str, target: str) -> dict:
 
 def load_parameter_file(node, target: str, path: str, timeout: float = 5.0, executor=None,
                         atomic: bool = False) -> list[tuple[str, bool, str]]:
-    """Set every parameter of ``path`` for ``target`` (:func:`file_parameters`); [(name, ok, reason)]."""
+    """Set every parameter of ``path`` for ``target`` (:func:`file_parameters`); [(name, ok, reason)].
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Local node making the call.
+    target : str
+        Full name of the node.
+    path : str
+        ROS parameter file.
+    timeout : float, optional
+        Longest wait [s].
+    executor : rclpy.executors.Executor, optional
+        Executor to spin while waiting.
+    atomic : bool, optional
+        One all-or-nothing request.
+
+    Returns
+    -------
+    list of tuple
+        (name, ok, reason).
+    """
     values = file_parameters(path, target)
     results = set_parameters(node, target, values, timeout, executor, atomic=atomic)
     return [(n, ok, why) for n, (ok, why) in zip(values, results)]
@@ -273,7 +348,20 @@ def main(args=None) -> int:
 def with_client_node(prog: str, body) -> int:
     """Run ``body(node)`` with a short-lived rclpy node (namespace /hydraulic) as a command's exit code:
     no answer or bad input (TimeoutError, CliError) -> one line ``PROG: error: ...``, exit 2; Ctrl-C 130.
-    (hydraulic-param and hydraulic-lifecycle.)"""
+    (hydraulic-param and hydraulic-lifecycle.)
+
+    Parameters
+    ----------
+    prog : str
+        The command's name.
+    body : callable
+        ``body(node) -> int``.
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
     import rclpy
 
     from ..topics import DEFAULT_NAMESPACE

@@ -27,7 +27,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 def node_env(extra: dict | None = None) -> dict:
     """This process's environment for a child node: localhost discovery, the numba cache of the
-    source tree, unbuffered output, the package on PYTHONPATH, plus ``extra``."""
+    source tree, unbuffered output, the package on PYTHONPATH, plus ``extra``.
+
+    Parameters
+    ----------
+    extra : dict, optional
+        Further variables.
+
+    Returns
+    -------
+    dict
+        The environment.
+    """
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
@@ -38,7 +49,18 @@ def node_env(extra: dict | None = None) -> dict:
 
 
 def ros_value(v) -> str:
-    """A parameter value as ``-p name:=VALUE`` wants it (``true``/``false``, floats with a point)."""
+    """A parameter value as ``-p name:=VALUE`` wants it (``true``/``false``, floats with a point).
+
+    Parameters
+    ----------
+    v : bool, int, float or str
+        The value (SI units for physical parameters).
+
+    Returns
+    -------
+    str
+        Its text.
+    """
     if isinstance(v, bool):
         return "true" if v else "false"
     return repr(v) if isinstance(v, float) else str(v)
@@ -46,7 +68,24 @@ def ros_value(v) -> str:
 
 def ros_args(params: dict | None = None, params_files: Iterable[str] = (), namespace: str | None = None,
              extra: Iterable[str] = ()) -> list[str]:
-    """``--ros-args ...`` for a node: ``-r __ns:=NS``, ``--params-file F`` (in order), ``-p k:=v``."""
+    """``--ros-args ...`` for a node: ``-r __ns:=NS``, ``--params-file F`` (in order), ``-p k:=v``.
+
+    Parameters
+    ----------
+    params : dict, optional
+        Name -> value.
+    params_files : iterable of str, optional
+        Parameter files.
+    namespace : str, optional
+        Node namespace.
+    extra : iterable of str, optional
+        Further ROS arguments.
+
+    Returns
+    -------
+    list of str
+        The arguments.
+    """
     out = list(extra)
     if namespace:
         out += ["-r", f"__ns:={'/' + namespace.strip('/')}"]
@@ -146,7 +185,20 @@ class ChildProcess:
 
 
 def module_command(module: str, args: Iterable[str] = ()) -> list[str]:
-    """``python -c 'from MODULE import main; sys.exit(main())' ARGS`` (no ``__main__`` guard needed)."""
+    """``python -c 'from MODULE import main; sys.exit(main())' ARGS`` (no ``__main__`` guard needed).
+
+    Parameters
+    ----------
+    module : str
+        Module name, e.g. ``hydraulic_ros.nodes.plant_sim``.
+    args : iterable of str, optional
+        Its arguments.
+
+    Returns
+    -------
+    list of str
+        The command line.
+    """
     return [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())", *args]
 
 
@@ -156,7 +208,32 @@ def start_module(module: str, args: Iterable[str] = (), *, params: dict | None =
                  env: dict | None = None, die_with_parent_: bool = False) -> ChildProcess:
     """Run ``module.main()`` of this package in a child process (see the module docstring); its output
     goes to ``log_file``, else ``log_dir/NAME_<pid>_<ns>.log`` (a fresh temporary folder if None),
-    unless ``log_to_terminal``."""
+    unless ``log_to_terminal``.
+
+    Parameters
+    ----------
+    module : str
+        Module name.
+    args : iterable of str, optional
+        Its arguments.
+    params, params_files, namespace, ros_extra
+        ROS arguments (:func:`ros_args`).
+    log_dir, log_file : str, optional
+        Where the output goes.
+    log_to_terminal : bool, optional
+        Leave the output on this terminal.
+    name : str, optional
+        Process name (default: the module's last part).
+    env : dict, optional
+        Further environment variables (on top of :func:`node_env`).
+    die_with_parent_ : bool, optional
+        Ask the kernel to end it with this process.
+
+    Returns
+    -------
+    ChildProcess
+        The process.
+    """
     name = name or module.rsplit(".", 1)[-1]
     cmd = module_command(module, args) + ros_args(params, params_files, namespace, ros_extra)
     log = log_file
@@ -167,7 +244,22 @@ def start_module(module: str, args: Iterable[str] = (), *, params: dict | None =
 
 
 def stop_all(procs, sig=signal.SIGINT, timeout: float = 5.0) -> dict:
-    """Stop every process (``sig``, SIGKILL after ``timeout`` s); name -> exit code. Use in ``finally``."""
+    """Stop every process (``sig``, SIGKILL after ``timeout`` s); name -> exit code. Use in ``finally``.
+
+    Parameters
+    ----------
+    procs : iterable of ChildProcess
+        The processes.
+    sig : signal.Signals, optional
+        Signal sent first.
+    timeout : float, optional
+        Wait [s] before SIGKILL.
+
+    Returns
+    -------
+    dict
+        Name -> exit code.
+    """
     codes = {}
     for p in procs:
         try:
@@ -181,7 +273,18 @@ def stop_all(procs, sig=signal.SIGINT, timeout: float = 5.0) -> dict:
 
 
 def first_exit(procs) -> tuple[str, int] | None:
-    """(name, exit code) of the first process that has ended, None while all run."""
+    """(name, exit code) of the first process that has ended, None while all run.
+
+    Parameters
+    ----------
+    procs : iterable of ChildProcess
+        The processes.
+
+    Returns
+    -------
+    tuple or None
+        (name, exit code).
+    """
     for p in procs:
         code = p.proc.poll()
         if code is not None:
