@@ -5,7 +5,7 @@
 #   ros2 param load /hydraulic/smc_controller config/hydraulic_ros.yaml
 # SI units throughout, pressures gauge. Floats are written as YAML reads them as floats
 # (1.0e+4, not 1.0e4: PyYAML and `ros2 param load` read "1.0e4" as a string).
-# Sources: "thesis" = Wondimu 2006 (../shared/thesis), "design" = shared/design/plant-model.md.
+# Sources: "thesis" = Wondimu 2006, "design" = docs/design/plant_model.md.
 /**:
   ros__parameters:
     # --- cylinder (thesis table 2.1) ---

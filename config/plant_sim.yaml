@@ -8,7 +8,7 @@
 /**:
   ros__parameters:
     n_sub: 2                       # integrator substeps per sample
-    sensor_noise: false            # white sensor noise at plant-model.md's typical levels
+    sensor_noise: false            # white sensor noise at the typical levels of docs/design/plant_model.md
     noise_seed: -1                 # -1: random
     watchdog_timeout: 0.05         # s, realtime: 0 V when no valve command within this time
     supply_rate: 10.0              # Hz, rate of supply/pressure
