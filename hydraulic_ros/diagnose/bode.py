@@ -41,9 +41,11 @@ class BodeDiagnosis:
 
     @property
     def verdict(self) -> dict:
+        """The report's verdict (``effect``, ``params``, ``statement``)."""
         return self.report["verdict"]
 
     def to_json(self) -> dict:
+        """The report as JSON-ready dicts (``bode_report.json``)."""
         return self.report
 
     def plot(self, out_dir: str) -> list:

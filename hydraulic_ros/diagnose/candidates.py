@@ -44,6 +44,7 @@ def fill_candidate(ev: Evaluator, c: Candidate, r, ho: dict, base: dict) -> None
 
 
 def say_candidate(say, c: Candidate, ho: dict) -> None:
+    """One progress line for candidate ``c``: its parameters, held-out gain and block ratios."""
     vals = {k: v for k, v in c.params.items() if not isinstance(v, str)}
     say(f"diagnose: {c.effect:30s} {c.form:12s} " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items())
         + f"  held-out gain {c.heldout_chi2_gain:.0f}, block ratios "

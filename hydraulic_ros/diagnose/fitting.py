@@ -75,6 +75,8 @@ def apply_values(params, art: SensorArtefacts, values: dict, base_mass: float):
 
 
 def current_value(params, art, prm: Param, base_mass: float) -> float:
+    """The present value of ``prm`` in the model (plant parameter, sensor artefact or payload mass
+    [kg] above ``base_mass``), in the parameter's unit."""
     kind, _, key = prm.target.partition(":")
     if kind == "plant":
         return float(params[key])
@@ -97,6 +99,9 @@ def residual_vector(model: BalanceModel, res: dict, art: SensorArtefacts, params
 
 @dataclass
 class FitResult:
+    """A balance fit: the fitted model (``params``, ``art``), each free :class:`Param`'s value and 95 %
+    interval (``values``, ``ci95``), half the loss summed over the span (``cost``, dimensionless after
+    whitening) and the residual evaluations it took (``nfev``)."""
     params: object
     art: SensorArtefacts
     values: dict  # Param -> value
@@ -247,6 +252,7 @@ class CalibrationProjection:
         self.evaluations = 1 + len(cols)
 
     def project(self, r):
+        """``r`` with its component in the calibration's column space removed (``r - Q Q^T r``)."""
         return r - self.Q @ (self.Q.T @ r)
 
     def step(self, r) -> dict:

@@ -31,6 +31,7 @@ START_SMOOTHER = (21, 2)  # Savitzky-Golay window and order of a hydraulic windo
 
 @dataclass
 class Span:
+    """A span of the recording: samples ``start``..``stop`` and its hydraulic windows' first samples."""
     name: str
     start: int
     stop: int
@@ -155,6 +156,7 @@ class BalanceModel:
         return k
 
     def valve(self, params) -> np.ndarray:
+        """The spool position [V] the valve model predicts from the command (its lag, delay and limit), cached per parameter set."""
         key = (params["tau"], params["tau_d"], params["valve_delay"], params["u_max"])
         v = self._valve.get(key)
         if v is None:

@@ -133,6 +133,7 @@ class Candidate:
         return self.variant.params[0]
 
     def to_json(self) -> dict:
+        """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
         return _public_fields(self)
 
 
@@ -147,6 +148,7 @@ class NamedEffect:
     candidate: Candidate | None = _hidden()
 
     def to_json(self) -> dict:
+        """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
         return _public_fields(self)
 
 
@@ -185,6 +187,7 @@ class Proposal:
     block_ratio_after: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
+        """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
         return _public_fields(self)
 
 
@@ -218,6 +221,7 @@ class Verdict:
         return bool(self.effects)
 
     def to_json(self) -> dict:
+        """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
         out = _public_fields(self)
         out["effects"] = [e.to_json() for e in self.effects]
         out["proposal"] = [p.to_json() for p in self.proposal]
@@ -256,6 +260,7 @@ class Diagnosis:
     improved_eval: dict = _hidden(factory=dict)  # the verdict model's held-out residuals
 
     def to_json(self) -> dict:
+        """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
         out = _public_fields(self)
         out["candidates"] = [c.to_json() for c in self.candidates]
         out["verdict"] = self.verdict.to_json()

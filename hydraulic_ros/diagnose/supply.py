@@ -102,6 +102,7 @@ class SupplyTest:
         return r0, r1
 
     def baseline(self) -> dict:
+        """The supply without droop or ripple: its level [Pa], the fit span's rms [Pa] and the held-out block ratio."""
         coef, r = self._fit_span_lsq([])
         _, rv = self._heldout(np.zeros(self.y[self.val].size))
         st = channel_statistics(rv, self.sigma)
@@ -109,6 +110,7 @@ class SupplyTest:
                 "heldout_block_ratio": st["block_ratio"]}
 
     def droop(self) -> dict:
+        """The supply's droop with the valve's flow fitted and judged on held-out data (``supply_droop`` [Pa s/m^3])."""
         coef, r = self._fit_span_lsq([self.q[self.fit]])
         c = float(coef[-1])
         X = np.stack(self._base_columns(self.fit) + [self.q[self.fit]], axis=1)
@@ -119,6 +121,7 @@ class SupplyTest:
                             r0, r1)
 
     def ripple(self) -> dict:
+        """The supply's ripple, its frequency from the fit span's spectrum, fitted and judged on held-out data."""
         _, r = self._fit_span_lsq([])
         n = r.size
         nfft = 4 * n

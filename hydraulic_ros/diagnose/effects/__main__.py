@@ -11,6 +11,7 @@ from . import REGISTERED, load, render_config
 
 
 def main(argv=None) -> int:
+    """``python -m hydraulic_ros.diagnose.effects``: render ``config/effects/NAME.yaml``; exit status 0, 2 on bad arguments."""
     ap = OneLineParser(prog="python -m hydraulic_ros.diagnose.effects",
                        description="render config/effects/NAME.yaml from the effect modules")
     ap.add_argument("--write-config", metavar="DIR", required=True, help="folder of the effect files (config/effects)")
