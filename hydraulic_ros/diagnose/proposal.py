@@ -217,8 +217,8 @@ def _raw_columns(ev, params, art, term: Term, sig: dict, span: str) -> list:
     sp = m.spans[span]
     sl = slice(sp.start, sp.stop)
     basis = np.asarray(term.basis(sig), float)
-    if term.balance == "hydraulic":
-        return [m.hydraulic_flow_response(params, art, span, basis)]
+    if term.balance == "hydraulic":  # a column is the residual the term explains: minus the residual's change
+        return [{c: -v for c, v in m.hydraulic_flow_response(params, art, span, basis).items()}]
     if basis.ndim == 1:
         basis = basis[:, None]
     cols = []

@@ -1,0 +1,114 @@
+"""The diagnosis' proposal (:mod:`hydraulic_ros.diagnose.proposal`) on the project's own generator: a
+term that is in the proposal's library but not in the catalogue the diagnosis is given is found and
+sized, and a clean recording gets ``none`` and no proposal.
+
+Cases (the model the diagnosis is told 10 % off in beta, Cv, alpha0, alpha2 and sigma1, rig sensors:
+AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
+
+- **leak**: an internal laminar leak of 1e-11 m^3/(s Pa) under the proportional loop, diagnosed with
+  the catalogue less every effect that can carry a flow between the chambers or bend the pressure
+  replay (``LEAK_LEFT_OUT``). Measured (seeds 2-4, 2026-12-21): ``unexplained``, the proposal's first
+  term ``leak_1_to_2`` at 1.193e-11, 1.189e-11, 1.043e-11 (+19.3 %, +18.9 %, +4.3 %; 95 % intervals
+  +-3-4 %, which hold the truth on seed 4 only: a bias, not scatter; its cause is not measured here),
+  held-out gains 1356, 1360, 697 (significance 100), the pressures' held-out NRMSE p1 0.130 -> 0.088,
+  0.115 -> 0.098, 0.116 -> 0.099. Tolerance: the catalogue's 30 % (``PARAMETER_TOLERANCE``), worst
+  19.3 %. The coefficient's sign is the plant's since the hydraulic columns were made the residual the
+  term explains (before, a 3e-12 leak was proposed as -3.014e-12: a flow from 2 to 1).
+- **clean** (seeds 600-601), diagnosed with the leak case's reduced catalogue: ``none``, no proposal.
+
+Known limitations, measured with the scratch runs this test was built from, not tested here:
+
+- A 3e-12 leak (the catalogue's size) with the same reduced catalogue: ``none`` on seeds 2, 4, 5
+  (baseline block ratios p1 1.48-1.55, p2 1.75-2.46, under ``MISMATCH_RATIO`` 2.5, and no candidate
+  significant beyond recalibration), ``unexplained`` with ``leak_1_to_2`` at 3.014e-12 (gain 323) on
+  seed 3. The proposal runs only behind an ``unexplained`` verdict, so a term outside the catalogue
+  must lift a baseline block ratio above 2.5 to be proposed at all.
+- A cubic position-sensor error ``x + c (x - x_mid)^3`` (library term ``position_cubic``), sliding-mode
+  loop, seeds 2-3: with the full catalogue at 0.8 mm at the run's farthest sample it is named
+  ``position_sensor_nonlinearity`` (a quadratic about a fitted centre; gains 263, 337: the runs visit
+  one side of mid-stroke more than the other); at 2 mm without it, ``position_dependent_friction`` (a
+  bump at the far end, gains 110, 305); at 2 mm without both and the other look-alikes (load_spring,
+  sensor_lag), ``none`` on seeds 2-3 (block ratios at most p1 2.07, force 1.86) and
+  ``pressure_sensor_gain`` p1 1.002 (gain 106) on seed 4. It never reaches the proposal.
+- A load spring (3000 N/m relaxed at 0.06 m, library term ``force_position``) without load_spring,
+  payload_mass, friction_drift, the friction effects, the pressure-sensor effects, thermal drift and the
+  sensor nonlinearity (seed 2, proportional loop): ``unexplained`` (force block ratio 74) but the
+  proposal is a force periodic in position (40 mm, gain 207). With the pressure-sensor effects in the
+  catalogue (seeds 0-1, sliding-mode loop) the best candidate is a pressure-sensor gain (held-out gains
+  19000-20000, not explaining) and the proposal a hydraulic term or a cubic damping. A possible
+  mechanism, not verified: the force balance re-estimates the bristle state at the start of each
+  segment between bursts, which takes up a force constant within a segment (a spring over the fit
+  span's steps), while the proposal adds the term's force to the residual without that re-estimation.
+
+Run alone: ``pytest test/test_diagnose_proposal.py``, five diagnoses: 2 min 44 s on two cores with a
+pool of two, beside the lead's suite (load 4-6).
+All diagnoses run once in a module fixture (``workers.pool_size`` processes: one under pytest-xdist).
+"""
+import pytest
+from workers import pool_size
+
+from hydraulic_ros.cli.processes import single_threaded_pool
+from hydraulic_ros.diagnose.proofs import PARAMETER_TOLERANCE
+
+SEEDS = range(2, 5)
+CLEAN_SEEDS = range(600, 602)
+LEAK = 1e-11  # m^3/(s Pa)
+# with valve_asymmetry in the catalogue a 3e-12 leak is named valve_asymmetry 0.93 (seed 2)
+LEAK_LEFT_OUT = ("internal_leakage", "valve_null_bias", "valve_deadband", "payload_mass", "thermal_drift",
+                 "valve_underlap", "valve_asymmetry", "supply_pressure_drop", "entrained_air", "pressure_line")
+
+
+def _run_case(args):
+    """(key, report) of one generated recording, diagnosed with the reduced catalogue (worker process)."""
+    from hydraulic_ros.cli.bench_diagnose import sensor_chain
+    from hydraulic_ros.diagnose.effects import SHIPPED
+    from hydraulic_ros.diagnose.engine import diagnose
+    from hydraulic_ros.diagnose.generator import generate, model_off
+    from hydraulic_ros.model.parameters import load_parameters
+
+    kind, seed = args
+    P = load_parameters()
+    effects, controller = ({"internal_leakage": LEAK}, "p") if kind == "leak" else (None, ("smc", "p")[seed % 2])
+    rec = generate(effects, duration=20.0, seed=seed, controller=controller, params=model_off(P, 0.1, seed),
+                   chain=sensor_chain("rig", False))
+    names = [n for n in SHIPPED if n not in LEAK_LEFT_OUT]
+    return (kind, seed), diagnose(rec, P, effect_names=names, log=lambda m: None).to_json()
+
+
+@pytest.fixture(scope="module")
+def reports():
+    jobs = [("leak", s) for s in SEEDS] + [("clean", s) for s in CLEAN_SEEDS]
+    with single_threaded_pool(pool_size()) as pool:
+        return dict(pool.map(_run_case, jobs))
+
+
+def _reports_of(reports, kind):
+    return [rep for (k, _), rep in sorted(reports.items()) if k == kind]
+
+
+def test_leak_outside_the_catalogue_is_proposed_and_sized(reports, record_property):
+    """The verdict stays ``unexplained`` (a proposal is a hypothesis, never the verdict); ``leak_1_to_2``
+    is the proposal's first term for the hydraulic balance, its held-out gain significant, its
+    coefficient positive (a flow from chamber 1 to chamber 2, the plant's sign) and within 30 % of the
+    injected 1e-11 (measured +4 to +19 %); the NRMSE of the pressures falls with it."""
+    from hydraulic_ros.diagnose.thresholds import SIGNIFICANT_GAIN
+
+    errors = []
+    for rep in _reports_of(reports, "leak"):
+        v = rep["verdict"]
+        assert v["effect"] == "unexplained", v["statement"][:300]
+        p = next((q for q in v["proposal"] if q["balance"] == "hydraulic p1/p2"), None)
+        assert p is not None and p["term"] == "leak_1_to_2", [(q["balance"], q["term"]) for q in v["proposal"]]
+        assert p["heldout_chi2_gain"] >= SIGNIFICANT_GAIN, p
+        assert p["ci95"][0] > 0.0, p["ci95"]
+        errors.append(p["coefficient"] / LEAK - 1.0)
+        assert abs(errors[-1]) <= PARAMETER_TOLERANCE, (p["coefficient"], p["ci95"])
+        assert sum(p["fit_after"].values()) < sum(p["fit_before"].values()), (p["fit_before"], p["fit_after"])
+    record_property("relative_errors", errors)
+
+
+def test_clean_recordings_get_none_and_no_proposal(reports):
+    """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal."""
+    for rep in _reports_of(reports, "clean"):
+        assert rep["verdict"]["effect"] == "none", rep["verdict"]["statement"][:400]
+        assert rep["verdict"]["proposal"] == []
