@@ -14,7 +14,8 @@ AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
   0.115 -> 0.098, 0.116 -> 0.099. Tolerance: the catalogue's 30 % (``PARAMETER_TOLERANCE``), worst
   19.3 %. The coefficient's sign is the plant's since the hydraulic columns were made the residual the
   term explains (before, a 3e-12 leak was proposed as -3.014e-12: a flow from 2 to 1).
-- **clean** (seeds 600-601), diagnosed with the leak case's reduced catalogue: ``none``, no proposal.
+- **clean** (seeds 600-603), diagnosed with the leak case's reduced catalogue: ``none``, no proposal,
+  and none either from :func:`~hydraulic_ros.diagnose.proposal.propose` called directly behind it.
 
 Known limitations, measured with the scratch runs this test was built from, not tested here:
 
@@ -22,14 +23,18 @@ Known limitations, measured with the scratch runs this test was built from, not 
   (baseline block ratios p1 1.48-1.55, p2 1.75-2.46, under ``MISMATCH_RATIO`` 2.5, and no candidate
   significant beyond recalibration), ``unexplained`` with ``leak_1_to_2`` at 3.014e-12 (gain 323) on
   seed 3. The proposal runs only behind an ``unexplained`` verdict, so a term outside the catalogue
-  must lift a baseline block ratio above 2.5 to be proposed at all.
+  must lift a baseline block ratio above 2.5 to be proposed at all. Called directly behind the
+  ``none`` of seed 2, :func:`~hydraulic_ros.diagnose.proposal.propose` finds ``leak_1_to_2`` at
+  3.028e-12 (95 % 2.77-3.29e-12, gain 207): the regression sees the leak, the gate stops it.
 - A cubic position-sensor error ``x + c (x - x_mid)^3`` (library term ``position_cubic``), sliding-mode
   loop, seeds 2-3: with the full catalogue at 0.8 mm at the run's farthest sample it is named
   ``position_sensor_nonlinearity`` (a quadratic about a fitted centre; gains 263, 337: the runs visit
   one side of mid-stroke more than the other); at 2 mm without it, ``position_dependent_friction`` (a
   bump at the far end, gains 110, 305); at 2 mm without both and the other look-alikes (load_spring,
   sensor_lag), ``none`` on seeds 2-3 (block ratios at most p1 2.07, force 1.86) and
-  ``pressure_sensor_gain`` p1 1.002 (gain 106) on seed 4. It never reaches the proposal.
+  ``pressure_sensor_gain`` p1 1.002 (gain 106) on seed 4. It never reaches the proposal, and called
+  directly behind seed 2's ``none`` the proposal finds no significant term either (below its reach
+  at 2 mm, not only behind the gate).
 - A load spring (3000 N/m relaxed at 0.06 m, library term ``force_position``) without load_spring,
   payload_mass, friction_drift, the friction effects, the pressure-sensor effects, thermal drift and the
   sensor nonlinearity (seed 2, proportional loop): ``unexplained`` (force block ratio 74) but the
@@ -40,8 +45,8 @@ Known limitations, measured with the scratch runs this test was built from, not 
   segment between bursts, which takes up a force constant within a segment (a spring over the fit
   span's steps), while the proposal adds the term's force to the residual without that re-estimation.
 
-Run alone: ``pytest test/test_diagnose_proposal.py``, five diagnoses: 2 min 44 s on two cores with a
-pool of two, beside the lead's suite (load 4-6).
+Run alone: ``pytest test/test_diagnose_proposal.py``, seven diagnoses: 4 min 18 s wall with a pool of
+two beside the lead's suite (load 4-11), 172 s of CPU (about 3 min in one xdist worker).
 All diagnoses run once in a module fixture (``workers.pool_size`` processes: one under pytest-xdist).
 """
 import pytest
@@ -51,7 +56,7 @@ from hydraulic_ros.cli.processes import single_threaded_pool
 from hydraulic_ros.diagnose.proofs import PARAMETER_TOLERANCE
 
 SEEDS = range(2, 5)
-CLEAN_SEEDS = range(600, 602)
+CLEAN_SEEDS = range(600, 604)
 LEAK = 1e-11  # m^3/(s Pa)
 # with valve_asymmetry in the catalogue a 3e-12 leak is named valve_asymmetry 0.93 (seed 2)
 LEAK_LEFT_OUT = ("internal_leakage", "valve_null_bias", "valve_deadband", "payload_mass", "thermal_drift",
@@ -64,6 +69,7 @@ def _run_case(args):
     from hydraulic_ros.diagnose.effects import SHIPPED
     from hydraulic_ros.diagnose.engine import diagnose
     from hydraulic_ros.diagnose.generator import generate, model_off
+    from hydraulic_ros.diagnose.proposal import propose
     from hydraulic_ros.model.parameters import load_parameters
 
     kind, seed = args
@@ -72,7 +78,12 @@ def _run_case(args):
     rec = generate(effects, duration=20.0, seed=seed, controller=controller, params=model_off(P, 0.1, seed),
                    chain=sensor_chain("rig", False))
     names = [n for n in SHIPPED if n not in LEAK_LEFT_OUT]
-    return (kind, seed), diagnose(rec, P, effect_names=names, log=lambda m: None).to_json()
+    result = diagnose(rec, P, effect_names=names, log=lambda m: None)
+    rep = result.to_json()
+    if kind == "clean":  # the regression itself, which the verdict runs only behind `unexplained`
+        rep["_proposal_behind_none"] = [q.to_json() for q in propose(result.evaluator, *result.evaluator.cal,
+                                                                        result.base_eval)]
+    return (kind, seed), rep
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +119,9 @@ def test_leak_outside_the_catalogue_is_proposed_and_sized(reports, record_proper
 
 
 def test_clean_recordings_get_none_and_no_proposal(reports):
-    """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal."""
+    """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal;
+    the proposal's regression, called directly behind that ``none``, finds no significant term either."""
     for rep in _reports_of(reports, "clean"):
         assert rep["verdict"]["effect"] == "none", rep["verdict"]["statement"][:400]
         assert rep["verdict"]["proposal"] == []
+        assert rep["_proposal_behind_none"] == [], rep["_proposal_behind_none"]
