@@ -140,6 +140,24 @@ def _chamber_rates(P, xv, x, v, p1, p2, t):
     return d1, d2, j11, j12, j21, j22
 
 
+@njit(cache=True)
+def _store_sample(out, sens, w, i, p1, p2, s11, s12, s21, s22):
+    """Window w's sample i: the two pressures [Pa] and their 2x2 sensitivity to the start pressures."""
+    out[w, i, 0] = p1
+    out[w, i, 1] = p2
+    sens[w, i, 0, 0] = s11
+    sens[w, i, 0, 1] = s12
+    sens[w, i, 1, 0] = s21
+    sens[w, i, 1, 1] = s22
+
+
+@njit(cache=True)
+def _sensitivity_step(s11, s12, s21, s22, h, a11, a12, a21, a22):
+    """The sensitivity matrix S after an explicit step h [s] of S' = A S (A: the rates' Jacobian)."""
+    return (s11 + h * (a11 * s11 + a12 * s21), s12 + h * (a11 * s12 + a12 * s22),
+            s21 + h * (a21 * s11 + a22 * s21), s22 + h * (a21 * s12 + a22 * s22))
+
+
 @njit(cache=True, parallel=True)
 def hydraulic_kernel(P, xv, x, t_start, dt, starts, length, n_sub, p0, out, sens):
     """Chamber pressures of each window from p0[w] (true, Pa), driven by the measured spool x_v and
@@ -154,12 +172,7 @@ def hydraulic_kernel(P, xv, x, t_start, dt, starts, length, n_sub, p0, out, sens
         s11, s12, s21, s22 = 1.0, 0.0, 0.0, 1.0
         for i in range(length):
             k = s + i
-            out[w, i, 0] = p1
-            out[w, i, 1] = p2
-            sens[w, i, 0, 0] = s11
-            sens[w, i, 0, 1] = s12
-            sens[w, i, 1, 0] = s21
-            sens[w, i, 1, 1] = s22
+            _store_sample(out, sens, w, i, p1, p2, s11, s12, s21, s22)
             if i == length - 1:
                 break
             v = (x[k + 1] - x[k]) / dt
@@ -177,11 +190,7 @@ def hydraulic_kernel(P, xv, x, t_start, dt, starts, length, n_sub, p0, out, sens
                 d1, d2, a11, a12, a21, a22 = _chamber_rates(P, xvm, xm, v, pm1, pm2, tm)
                 p1 += h * d1
                 p2 += h * d2
-                n11 = s11 + h * (a11 * s11 + a12 * s21)
-                n12 = s12 + h * (a11 * s12 + a12 * s22)
-                n21 = s21 + h * (a21 * s11 + a22 * s21)
-                n22 = s22 + h * (a21 * s12 + a22 * s22)
-                s11, s12, s21, s22 = n11, n12, n21, n22
+                s11, s12, s21, s22 = _sensitivity_step(s11, s12, s21, s22, h, a11, a12, a21, a22)
 
 
 @njit(cache=True)
@@ -290,12 +299,7 @@ def hydraulic_line_kernel(P, xv, x, t_start, dt, starts, length, p0, pp0, out, s
         tq2 = p2 - r * q2
         for i in range(length):
             k = s + i
-            out[w, i, 0] = pp1
-            out[w, i, 1] = pp2
-            sens[w, i, 0, 0] = s11
-            sens[w, i, 0, 1] = s12
-            sens[w, i, 1, 0] = s21
-            sens[w, i, 1, 1] = s22
+            _store_sample(out, sens, w, i, pp1, pp2, s11, s12, s21, s22)
             if i == length - 1:
                 break
             v = (x[k + 1] - x[k]) / dt
@@ -320,11 +324,7 @@ def hydraulic_line_kernel(P, xv, x, t_start, dt, starts, length, p0, pp0, out, s
                                                          t + 0.5 * h)
                 p1 += h * d1
                 p2 += h * d2
-                n11 = s11 + h * (a11 * s11 + a12 * s21)
-                n12 = s12 + h * (a11 * s12 + a12 * s22)
-                n21 = s21 + h * (a21 * s11 + a22 * s21)
-                n22 = s22 + h * (a21 * s12 + a22 * s22)
-                s11, s12, s21, s22 = n11, n12, n21, n22
+                s11, s12, s21, s22 = _sensitivity_step(s11, s12, s21, s22, h, a11, a12, a21, a22)
                 # the ports follow their quasi-static values, which moved from tq to the new ones
                 q1, q2, _, _, _, _ = port_flows(xve, p1, p2, P, t + h)
                 e1 = p1 + r * q1
