@@ -277,11 +277,12 @@ def _line_substeps(P, xv, v1, v2, pp1, pp2, t, dt):
 def hydraulic_line_kernel(P, xv, x, t_start, dt, starts, length, p0, pp0, out, sens):
     """:func:`hydraulic_kernel` for chambers behind hoses (``line_resistance`` R, ``line_volume`` V_h):
     the state adds the two port pressures. Each substep is a split: the chambers fill through the hoses
-    (midpoint rule), the ports moving with them at the midpoint by the share :func:`_port_follow` gives
-    (a port held fixed there would cut the chambers' net flow by half the step's hose rate, a 10 %
-    error at 1 kHz and these sizes; a port that follows fully makes the chambers see the orifice through
-    the hose, ``q'/(1 - R q')``); then the ports relax exactly (exponential) towards their quasi-static
-    values (:func:`port_flows`: the orifice passes what the hose passes) at the new chamber pressures.
+    (midpoint rule); each port is a first-order lag (rate from :func:`_port_follow`) towards its
+    quasi-static value (:func:`port_flows`: the orifice passes what the hose passes), which moves
+    linearly over the substep as the chambers and the spool do (:func:`_lag_to_ramp`, exact), both at
+    the midpoint the chambers' rates are taken at and at the substep's end (a port held fixed at the
+    midpoint would cut the chambers' net flow by half the step's hose rate, a 10 % error at 1 kHz and
+    these sizes, and take the valve's flow from the previous substep).
     Substeps: :func:`_line_substeps`. ``p0``: the chambers' start pressures, ``pp0``: the ports' (the
     sensors read the ports, so a window starts from what they read). ``out`` is what the sensors read:
     the ports. ``sens`` is the chambers' sensitivity to their start pressures (for the start
