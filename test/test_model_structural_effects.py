@@ -33,13 +33,20 @@ EFFECTS = {"pressure_line": LINE, "pressure_dependent_friction": PRESSURE_FRICTI
 
 
 def test_neutral_defaults_are_the_reference_plant_bit_for_bit():
-    """rhs and Jacobian at 24 states, and a noisy 1 s closed loop, of the default plant and of one with every
-    earlier extension on: identical to what the code before the structural effects computed."""
+    """rhs and Jacobian at 24 states of the default plant and of one with every earlier extension on:
+    bit for bit what the code before the structural effects computed. Their noisy 1 s closed loops: within
+    1e-7 relative. The runs go through numpy's vectorised sin/exp, whose last bits differ between CPUs
+    (AVX-512 math); the loop grows that to 2.1e-9 relative (measured on an AVX-512 EPYC against the
+    reference made on another machine); a term that is not neutral moves them by far more (a 1e-14 leak,
+    300 times below the catalogue's, or a 1 uV deadband: 5e3 to 8e10 times this tolerance)."""
     old = np.load(os.path.join(os.path.dirname(__file__), "data", "neutral_reference.npz"))
     new = neutral_values()
     assert sorted(old.files) == sorted(new)
     for k in old.files:
-        np.testing.assert_array_equal(new[k], old[k], err_msg=k)
+        if k.endswith("_run"):
+            np.testing.assert_allclose(new[k], old[k], rtol=1e-7, atol=1e-12, err_msg=k)
+        else:
+            np.testing.assert_array_equal(new[k], old[k], err_msg=k)
 
 
 def test_layouts():

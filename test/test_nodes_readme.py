@@ -351,6 +351,10 @@ def test_walkthrough_sim_namespaces_bag_and_diagnosis(tmp_path, form):
     assert state["graphs"] == ["/hydraulic", "/cyl2"] and state["diagnosis"]["effect"] == "none"
 
 
+# serial: the device emulator, the bridge and the controller run in real time at 1 kHz; beside the
+# CPU-heavy diagnoses of the other xdist worker, samples arrived late (controller holding 0 V, 1163 stale
+# warnings, the piston 1 mm off its setpoint: CI of 2026-12-21), so it runs in make test's serial part
+@pytest.mark.serial
 @pytest.mark.flaky(reruns=1, reruns_delay=1, reason="real-time graph over DDS on a shared 2-core machine: on a starved host samples arrive late (the controller then holds 0 V) or a reply window passes")
 @pytest.mark.parametrize("form", FORMS)
 def test_walkthrough_rig_lifecycle_and_estop(tmp_path, form):

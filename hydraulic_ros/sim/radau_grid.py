@@ -129,12 +129,19 @@ def closed_loop_key(case) -> str:
     """
     params, sensors, duration = case_setup(case)
     h = hashlib.sha256()
-    for a in (params.to_array(), STEP_GAINS_1KHZ.to_array(), step_reference().to_array(),
-              estimator_config(), np.array([duration, DT, RTOL, RTOL_COARSE])):
-        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    arrays = [params.to_array(), STEP_GAINS_1KHZ.to_array(), step_reference().to_array(), estimator_config(),
+              np.array([duration, DT, RTOL, RTOL_COARSE])]
     if isinstance(case, str):
-        h.update(sensors.to_array().tobytes())
+        arrays.append(sensors.to_array())
+    for a in arrays:
+        h.update(_key_digits(a).encode())
     return h.hexdigest()
+
+
+def _key_digits(a) -> str:
+    """``a``'s values to 12 significant digits: the derived parameters (exp, sin, powers) differ in their
+    last bits between CPUs (numpy's AVX-512 math), which must not make a reference stale."""
+    return ",".join(f"{v:.11e}" for v in np.asarray(a, dtype=np.float64).ravel())
 
 
 # -- open loop (live) ------------------------------------------------------------------------------
