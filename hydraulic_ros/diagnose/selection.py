@@ -16,6 +16,11 @@ in the hydraulic one, or a leak and a flow asymmetry in the same chambers. Then
    a replacement that fits the joint model better by more than the tie margin takes its place (a
    deadband that imitated a leak and an asymmetry together loses to the leak once the asymmetry is
    in); a member whose gain on top of the others is no longer significant is dropped;
+   a replacement that fits within the tie margin of the member (neither clearly better) makes the
+   member **tied** with it: the recording does not say which of the two it is, so the verdict will
+   not name either (:func:`.verdict.judge_model` says ``ambiguous``); the same holds for an addition
+   with a rival addition within the tie margin (a pressure-sensor offset and a payload on top of a
+   supply drop both add the same constant force);
 4. steps 2-3 repeat until the joint model leaves every balance at the noise level (block ratio at
    most ``EXPLAINED_RATIO``) or no addition qualifies, at most :data:`MAX_EFFECTS` effects.
 
@@ -45,6 +50,17 @@ def _names(model) -> set:
 def _best_qualifying(cands):
     good = [c for c in cands if qualifies(c)[0]]
     return max(good, key=lambda c: c.heldout_chi2_gain) if good else None
+
+
+def _tied(best, cands) -> list:
+    """Effects (other than ``best``'s) with a qualifying candidate among ``cands`` within the tie margin
+    of ``best``'s held-out gain, no more elaborate than it (the parsimony rule of :func:`.verdict.judge`)."""
+    out = []
+    for c in sorted(cands, key=lambda c: -c.heldout_chi2_gain):
+        if (c.effect != best.effect and c.effect not in out and c.heldout_chi2_gain >= (1.0 - TIE) * best.heldout_chi2_gain
+                and len(c.variant.params) <= len(best.variant.params) and qualifies(c)[0]):
+            out.append(c.effect)
+    return out
 
 
 def _refit_without(ev: Evaluator, model, member: int, round1, base: dict, fold2):
@@ -97,10 +113,10 @@ def forward_selection(ev: Evaluator, effects, base: dict, base_struct: dict, rou
     say = log or (lambda m: None)
     by_name = {e.name: e for e in effects}
     leader = _best_qualifying(round1)
-    steps, tried = [], []
+    steps, tried, ties = [], [], {}
     if leader is None:
         return {"model": None, "steps": ["no candidate qualifies as evidence of an effect"], "members": [],
-                "tried": tried, "total_gain": 0.0}
+                "tried": tried, "total_gain": 0.0, "ties": ties}
     model = leader
     steps.append(f"leader {leader.label}: held-out gain {leader.heldout_chi2_gain:.0f}")
     say(f"diagnose: forward selection: leader {leader.label} (held-out gain {leader.heldout_chi2_gain:.0f})")
@@ -118,21 +134,37 @@ def forward_selection(ev: Evaluator, effects, base: dict, base_struct: dict, rou
         judge_structure(ev, [best], model.structure_eval or _structure_of(ev, model, base_struct), top=1)
         steps.append(f"added {best.label}: held-out gain {best.heldout_chi2_gain:.0f} on top of "
                      + " + ".join(sorted(_names(model))))
+        ties[best.effect] = _tied(best, adds)
+        if ties[best.effect]:
+            steps.append(f"{best.effect} tied with {', '.join(ties[best.effect])} on top of "
+                         + " + ".join(sorted(_names(model))) + " (within the tie margin)")
         say(f"diagnose: forward selection: + {best.label} (held-out gain {best.heldout_chi2_gain:.0f} on top)")
         model = best
-        model = _look_alikes_on_the_joint_model(ev, model, round1, by_name, base, base_struct, steps, tried, say, fold2)
+        model = _look_alikes_on_the_joint_model(ev, model, round1, by_name, base, base_struct, steps, tried, say, fold2,
+                                                ties)
     if not model.structure_eval:
         _structure_of(ev, model, base_struct)
     total = float(base["chi2"] - model.heldout_eval["chi2"] + fold2.base["chi2"] - fold2.evaluate(model)[1]["chi2"])
+    names = _names(model)
     return {"model": model, "steps": steps, "members": member_gains(ev, model, base, round1, fold2), "tried": tried,
-            "total_gain": total}
+            "total_gain": total, "ties": {n: [r for r in t if r not in names] for n, t in ties.items() if n in names}}
 
 
 def _white(model) -> bool:
-    from .thresholds import EXPLAINED_RATIO
+    """Whether what ``model`` leaves is noise: every block ratio at most ``EXPLAINED_RATIO`` and, in the
+    balances it touches, no residual correlated with the command (the structure tests of
+    :func:`.verdict.explains`; a friction drift can whiten the block means and still leave a
+    command-shaped remainder that a leak beside it carries)."""
+    from .thresholds import EXPLAINED_RATIO, MAX_INPUT_XCORR
+    from .channels import channels_of
 
-    st = model.structure if model.structure is not None else model.heldout
-    return all(not (v["block_ratio"] > EXPLAINED_RATIO) for v in st.values())
+    st = model.judged_stats
+    touched = set(channels_of(model.subsystems))
+    for ch, v in st.items():
+        r = v["block_ratio"]
+        if r > EXPLAINED_RATIO or (ch in touched and r > 1.0 and v.get("xcorr_u", 0.0) > MAX_INPUT_XCORR):
+            return False
+    return True
 
 
 def _structure_of(ev: Evaluator, model, base_struct: dict) -> dict:
@@ -142,9 +174,9 @@ def _structure_of(ev: Evaluator, model, base_struct: dict) -> dict:
     return model.structure_eval or base_struct
 
 
-def _look_alikes_on_the_joint_model(ev, model, round1, by_name, base, base_struct, steps, tried, say, fold2):
+def _look_alikes_on_the_joint_model(ev, model, round1, by_name, base, base_struct, steps, tried, say, fold2, ties):
     """Each earlier member against its replacements, with the rest of the model in place (module
-    docstring, step 3)."""
+    docstring, step 3); ``ties`` (effect -> tied rivals) is updated for every member judged."""
     for i, (eff, var) in enumerate(model.components[:-1]):
         rivals = {c.effect for c in round1 if qualifies(c)[0]} | set(eff.lookalikes)
         rivals = [by_name[n] for n in sorted(rivals) if n in by_name and n not in _names(model)]
@@ -158,12 +190,20 @@ def _look_alikes_on_the_joint_model(ev, model, round1, by_name, base, base_struc
         mine = max(back, key=lambda c: c.heldout_chi2_gain)
         best = _best_qualifying(alts)
         if best is not None and best.heldout_chi2_gain > (1.0 + TIE) * mine.heldout_chi2_gain:
+            ties.pop(eff.name, None)
+            ties[best.effect] = _tied(best, alts + back)
             steps.append(f"{best.label} replaces {eff.name} on the joint model (held-out gain {best.heldout_chi2_gain:.0f} "
                          f"against {mine.heldout_chi2_gain:.0f} with the rest in place)")
             say(f"diagnose: forward selection: {best.label} replaces {eff.name} on the joint model")
             judge_structure(ev, [best], base_struct, top=1)
             return best
+        ties[eff.name] = _tied(mine, alts)
+        if ties[eff.name]:
+            steps.append(f"{eff.name} tied with {', '.join(ties[eff.name])} on the joint model (held-out gains "
+                         + ", ".join(f"{c.heldout_chi2_gain:.0f}" for c in [mine] + [a for a in alts if a.effect in ties[eff.name]])
+                         + " with the rest in place)")
         if not qualifies(mine)[0]:
+            ties.pop(eff.name, None)
             steps.append(f"{eff.name} dropped: {qualifies(mine)[1]} on top of the rest")
             judge_structure(ev, [rest], base_struct, top=1)
             return rest

@@ -28,7 +28,11 @@ Decision (thresholds: :mod:`.thresholds`):
    ``EXPLAINED_RATIO``, the command correlation of the balances it touches below ``MAX_INPUT_XCORR``
    where their block means carry more than the noise (block ratio above 1).
 3. One explaining candidate, clearly ahead of every other that explains (by more than ``TIE`` of
-   its gain, or the other is the more elaborate model and no better): it is **named**. Look-alikes
+   its gain, or the other is the more elaborate model and no better): it is **named**, unless a
+   candidate of another effect that is evidence (:func:`is_evidence`) but does not explain gains more
+   than it by more than ``TIE``: then the recording holds more than the explaining effect carries
+   (a small pressure-sensor gain that whitens weak balances beside a stronger friction drift and a
+   leak), and the verdict is left to the forward selection (``unexplained`` here). Look-alikes
    are compared against each other here, not only against the baseline: an offset against a gain,
    a spring against drift and a payload, a leak against a null bias all compete in the same
    ranking, and the one that leaves structure is not an explanation. Within one effect a more
@@ -197,6 +201,14 @@ def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
         # a rival within the tie margin, unless it is the more elaborate model and no better (parsimony)
         ties = [c for c in rivals[1:] if c.heldout_chi2_gain >= (1.0 - TIE) * top.heldout_chi2_gain
                 and len(c.variant.params) <= len(top.variant.params)]
+        stronger = [c for c in significant if not c.explains and c.effect != top.effect and is_evidence(c)[0]
+                    and c.heldout_chi2_gain > (1.0 + TIE) * top.heldout_chi2_gain]
+        if stronger:  # more evidence than the explaining effect carries: judged as a sum (selection.py)
+            s = stronger[0]
+            st = (f"no single effect carries the evidence: {top.effect} leaves every balance at the noise level "
+                  f"(held-out gain {top.heldout_chi2_gain:.0f}), but {s.effect} gains more on held-out data "
+                  f"({s.heldout_chi2_gain:.0f}) and {s.why_not or 'does not explain it alone'}")
+            return Verdict("unexplained", {}, st, where=where[:3], closest=s.effect), None
         ch = _main_channel(top, base_ratios)
         what = (f"{top.effect}" + (f" ({top.form})" if top.form else "") + f": {statement_params(top)}; "
                 f"held-out chi-square gain {top.heldout_chi2_gain:.0f}, {CHANNEL_WORDS[ch]} block ratio "
@@ -255,6 +267,37 @@ def _params_words(params: dict, ci: dict) -> str:
     return ", ".join(parts)
 
 
+def _ambiguous_model(base_ratios, model, order, gains, ties, total, steps) -> Verdict:
+    """The verdict of a joint model that explains the recording but with a member that a rival fits as
+    well in its place (:func:`.selection.forward_selection`'s ``ties``): ``ambiguous`` between the
+    first tied member and its rivals; the members that are separated from every rival are named
+    (``effects``), the tied ones are not."""
+    by_name = {e.name: (e, v, p, ci) for e, v, p, ci in order}
+    tied = next(e.name for e, *_ in order if e.name in ties)
+    group = [tied] + list(ties[tied])
+    kind = {e.name: e.kind for e, *_ in order}
+    group.sort(key=lambda n: kind.get(n, "sensor" if "sensor" in n else "plant") != "sensor")
+    sure = [(e, v, p, ci) for e, v, p, ci in order if e.name not in ties]
+    named = [NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
+                         f" held-out chi-square gain {gains.get(e.name, 0.0):.0f} on top of the others", gains.get(e.name, 0.0),
+                         candidate=model) for e, v, p, ci in sure]
+    e = by_name[tied][0]
+    st = (f"ambiguous between {' and '.join(group)} on the joint model: each fits as well in the place of the "
+          f"other with the rest of the model in place (within the tie margin), and together with "
+          + (" and ".join(n.effect for n in named) if named else "the other effects")
+          + f" the model leaves every balance at the noise level (held-out chi-square gain {total:.0f})")
+    if named:
+        st += "; named: " + "; ".join(n.statement for n in named)
+    st += f". Separating test: {e.separating_test}"
+    if steps:
+        st += "; selection: " + "; ".join(steps)
+    ch = _main_channel(model, base_ratios)
+    return Verdict("ambiguous", {}, st, channel=ch, separating_test=e.separating_test,
+                   evidence={"heldout_chi2_gain": total, "gain_on_top_of_the_others": gains,
+                             "block_ratio_before": base_ratios, "block_ratio_after": model.block_ratios},
+                   between=group, leading=tied, effects=named)
+
+
 def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) -> tuple[Verdict, object]:
     """The verdict of a forward selection (:func:`.selection.forward_selection`).
 
@@ -297,6 +340,9 @@ def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) 
                              f"{total:.0f}), but the joint model {reason}")
         return single, None
     order = sorted(comps, key=lambda t: -gains.get(t[0].name, 0.0))
+    ties = {n: t for n, t in selection.get("ties", {}).items() if t}
+    if ties:
+        return _ambiguous_model(base_ratios, model, order, gains, ties, total, selection["steps"]), None
     named = []
     for e, v, p, ci in order:
         named.append(NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
