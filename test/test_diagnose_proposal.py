@@ -14,18 +14,21 @@ AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
   0.115 -> 0.098, 0.116 -> 0.099. Tolerance: the catalogue's 30 % (``PARAMETER_TOLERANCE``), worst
   19.3 %. The coefficient's sign is the plant's since the hydraulic columns were made the residual the
   term explains (before, a 3e-12 leak was proposed as -3.014e-12: a flow from 2 to 1).
-- **clean** (seeds 600-603), diagnosed with the leak case's reduced catalogue: ``none``, no proposal,
-  and none either from :func:`~hydraulic_ros.diagnose.proposal.propose` called directly behind it.
+- **small leak**: 3e-12 (the catalogue's size), the same reduced catalogue, seeds 2-6. Until
+  2026-12-21 the proposal ran only behind ``unexplained``, and seeds 2, 4, 5 gave ``none`` (baseline
+  block ratios p1 1.48-1.55, p2 1.75-2.46, under ``MISMATCH_RATIO`` 2.5) although the regression,
+  called behind that ``none``, found the leak. It now runs behind ``none`` too, and a significant
+  library term turns the verdict ``unexplained`` with it (:func:`~hydraulic_ros.diagnose.verdict.proposal_verdict`).
+  Measured (2026-12-25): ``leak_1_to_2`` at 3.028e-12, 3.014e-12, 2.978e-12, 3.079e-12 on seeds 2-5
+  (-0.7 to +2.6 %, each 95 % interval holding the truth, gains 153-323); seed 6 ``none`` and no
+  proposal (below the regression's reach; seed 7 too). Asserted: every seed either proposes
+  ``leak_1_to_2`` within 30 % with its interval holding the truth, or says ``none`` with no proposal,
+  and at least 4 of the 5 propose it.
+- **clean** (seeds 600-603), diagnosed with the leak case's reduced catalogue: ``none``, no proposal
+  (the proposal now runs behind every ``none``; on the 80 recordings of ``hydraulic-bench false-alarms``,
+  rig and white sensors, it proposed nothing either: 2026-12-25).
 
 Known limitations, measured with the scratch runs this test was built from, not tested here:
-
-- A 3e-12 leak (the catalogue's size) with the same reduced catalogue: ``none`` on seeds 2, 4, 5
-  (baseline block ratios p1 1.48-1.55, p2 1.75-2.46, under ``MISMATCH_RATIO`` 2.5, and no candidate
-  significant beyond recalibration), ``unexplained`` with ``leak_1_to_2`` at 3.014e-12 (gain 323) on
-  seed 3. The proposal runs only behind an ``unexplained`` verdict, so a term outside the catalogue
-  must lift a baseline block ratio above 2.5 to be proposed at all. Called directly behind the
-  ``none`` of seed 2, :func:`~hydraulic_ros.diagnose.proposal.propose` finds ``leak_1_to_2`` at
-  3.028e-12 (95 % 2.77-3.29e-12, gain 207): the regression sees the leak, the gate stops it.
 - A cubic position-sensor error ``x + c (x - x_mid)^3`` (library term ``position_cubic``), sliding-mode
   loop, seeds 2-3: with the full catalogue at 0.8 mm at the run's farthest sample it is named
   ``position_sensor_nonlinearity`` (a quadratic about a fitted centre; gains 263, 337: the runs visit
@@ -45,8 +48,8 @@ Known limitations, measured with the scratch runs this test was built from, not 
   segment between bursts, which takes up a force constant within a segment (a spring over the fit
   span's steps), while the proposal adds the term's force to the residual without that re-estimation.
 
-Run alone: ``pytest test/test_diagnose_proposal.py``, seven diagnoses: 4 min 18 s wall with a pool of
-two beside the lead's suite (load 4-11), 172 s of CPU (about 3 min in one xdist worker).
+Run alone: ``pytest test/test_diagnose_proposal.py``, twelve diagnoses: 71 s wall with a pool of two on
+a quiet machine, 139 s of CPU (2026-12-25).
 All diagnoses run once in a module fixture (``workers.pool_size`` processes: one under pytest-xdist).
 """
 import pytest
@@ -56,8 +59,11 @@ from hydraulic_ros.cli.processes import single_threaded_pool
 from hydraulic_ros.diagnose.proofs import PARAMETER_TOLERANCE
 
 SEEDS = range(2, 5)
+SMALL_SEEDS = range(2, 7)
 CLEAN_SEEDS = range(600, 604)
 LEAK = 1e-11  # m^3/(s Pa)
+SMALL_LEAK = 3e-12  # m^3/(s Pa)
+SMALL_PROPOSED_AT_LEAST = 4  # of the 5 small-leak seeds (measured 4: seeds 2-5)
 # with valve_asymmetry in the catalogue a 3e-12 leak is named valve_asymmetry 0.93 (seed 2)
 LEAK_LEFT_OUT = ("internal_leakage", "valve_null_bias", "valve_deadband", "payload_mass", "thermal_drift",
                  "valve_underlap", "valve_asymmetry", "supply_pressure_drop", "entrained_air", "pressure_line")
@@ -69,26 +75,22 @@ def _run_case(args):
     from hydraulic_ros.diagnose.effects import SHIPPED
     from hydraulic_ros.diagnose.engine import diagnose
     from hydraulic_ros.diagnose.generator import generate, model_off
-    from hydraulic_ros.diagnose.proposal import propose
     from hydraulic_ros.model.parameters import load_parameters
 
     kind, seed = args
     P = load_parameters()
-    effects, controller = ({"internal_leakage": LEAK}, "p") if kind == "leak" else (None, ("smc", "p")[seed % 2])
+    effects, controller = {"leak": ({"internal_leakage": LEAK}, "p"), "small_leak": ({"internal_leakage": SMALL_LEAK}, "p"),
+                           "clean": (None, ("smc", "p")[seed % 2])}[kind]
     rec = generate(effects, duration=20.0, seed=seed, controller=controller, params=model_off(P, 0.1, seed),
                    chain=sensor_chain("rig", False))
     names = [n for n in SHIPPED if n not in LEAK_LEFT_OUT]
     result = diagnose(rec, P, effect_names=names, log=lambda m: None)
-    rep = result.to_json()
-    if kind == "clean":  # the regression itself, which the verdict runs only behind `unexplained`
-        rep["_proposal_behind_none"] = [q.to_json() for q in propose(result.evaluator, *result.evaluator.cal,
-                                                                        result.base_eval)]
-    return (kind, seed), rep
+    return (kind, seed), result.to_json()
 
 
 @pytest.fixture(scope="module")
 def reports():
-    jobs = [("leak", s) for s in SEEDS] + [("clean", s) for s in CLEAN_SEEDS]
+    jobs = [("leak", s) for s in SEEDS] + [("small_leak", s) for s in SMALL_SEEDS] + [("clean", s) for s in CLEAN_SEEDS]
     with single_threaded_pool(pool_size()) as pool:
         return dict(pool.map(_run_case, jobs))
 
@@ -118,10 +120,29 @@ def test_leak_outside_the_catalogue_is_proposed_and_sized(reports, record_proper
     record_property("relative_errors", errors)
 
 
+def test_small_leak_below_the_block_ratios_is_proposed_or_none(reports, record_property):
+    """A 3e-12 leak whose baseline block ratios stay under the mismatch threshold: the proposal, run
+    behind the ``none``, finds ``leak_1_to_2`` within 30 % (its 95 % interval holding the truth) on at
+    least 4 of 5 seeds; where it finds nothing the verdict stays ``none``; never another term."""
+    proposed, errors = 0, []
+    for rep in _reports_of(reports, "small_leak"):
+        v = rep["verdict"]
+        if v["effect"] == "none":
+            assert v["proposal"] == [], v["proposal"]
+            continue
+        assert v["effect"] == "unexplained", v["statement"][:300]
+        p = v["proposal"][0]
+        assert (p["balance"], p["term"]) == ("hydraulic p1/p2", "leak_1_to_2"), [(q["balance"], q["term"]) for q in v["proposal"]]
+        errors.append(p["coefficient"] / SMALL_LEAK - 1.0)
+        assert abs(errors[-1]) <= PARAMETER_TOLERANCE and p["ci95"][0] <= SMALL_LEAK <= p["ci95"][1], p
+        proposed += 1
+    record_property("relative_errors", errors)
+    assert proposed >= SMALL_PROPOSED_AT_LEAST, proposed
+
+
 def test_clean_recordings_get_none_and_no_proposal(reports):
-    """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal;
-    the proposal's regression, called directly behind that ``none``, finds no significant term either."""
+    """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal
+    (the proposal runs behind the ``none`` and finds no significant term)."""
     for rep in _reports_of(reports, "clean"):
         assert rep["verdict"]["effect"] == "none", rep["verdict"]["statement"][:400]
         assert rep["verdict"]["proposal"] == []
-        assert rep["_proposal_behind_none"] == [], rep["_proposal_behind_none"]

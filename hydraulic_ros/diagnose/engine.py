@@ -40,7 +40,7 @@ from .statistics import BLOCK
 from .supply import analyse_supply, supply_verdict
 from .proposal import propose
 from .selection import forward_selection
-from .verdict import judge, judge_model
+from .verdict import judge, judge_model, proposal_verdict
 
 FIRST_CALIBRATION_ITERATIONS = 3  # Levenberg-Marquardt Jacobians of the first calibration (only the hum search uses it)
 def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None) -> Diagnosis:
@@ -117,6 +117,10 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
         partial = selection["model"] if selection and selection["model"] is not None else None
         on = (partial.fit_result.params, partial.fit_result.art, partial.heldout_eval) if partial else (*ev.cal, base)
         verdict.proposal = propose(ev, *on, log=say)
+    elif verdict.effect == "none":  # a library term with a significant held-out gain is evidence of a mismatch
+        proposal = propose(ev, *ev.cal, base, log=say)
+        if proposal:
+            verdict = proposal_verdict(verdict, proposal)
     # 5. a recorded supply pressure tests the supply effects directly (diagnose/supply.py)
     hum_f = next((h["frequency_hz"] for h in hum.values()), None)
     supply = analyse_supply(rec, ev.cal[0], m.n_fit, hum_f)

@@ -360,3 +360,28 @@ def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) 
                           "block_ratio_before": base_ratios, "block_ratio_after": ratios_after},
                 effects=named, chosen=[model])
     return v, model
+
+
+def proposal_verdict(none: Verdict, proposal: list) -> Verdict:
+    """The verdict when the catalogue explains nothing and the baseline's balances look like noise
+    (``none``), but a term of the proposal's library gains significantly on held-out data
+    (:func:`.proposal.propose`): a mismatch after all, below what the block ratios show (a small leak
+    the catalogue was not given). ``unexplained``, with the proposal as the hypothesis.
+
+    Parameters
+    ----------
+    none : Verdict
+        The ``none`` verdict of :func:`judge`.
+    proposal : list of Proposal
+        The proposal (not empty).
+
+    Returns
+    -------
+    Verdict
+        ``unexplained`` with ``proposal``.
+    """
+    q = proposal[0]
+    st = ("the model misses the recording below what the balances' block ratios show: no catalogue effect "
+          f"explains anything, but a term outside the catalogue does on held-out data ({q.term}: {q.words}; "
+          f"held-out chi-square gain {q.heldout_chi2_gain:.0f} in the {q.balance} balance); before it: " + none.statement)
+    return Verdict("unexplained", {}, st, where=[], closest=None, proposal=list(proposal))
