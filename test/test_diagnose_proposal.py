@@ -43,10 +43,15 @@ Known limitations, measured with the scratch runs this test was built from, not 
   sensor nonlinearity (seed 2, proportional loop): ``unexplained`` (force block ratio 74) but the
   proposal is a force periodic in position (40 mm, gain 207). With the pressure-sensor effects in the
   catalogue (seeds 0-1, sliding-mode loop) the best candidate is a pressure-sensor gain (held-out gains
-  19000-20000, not explaining) and the proposal a hydraulic term or a cubic damping. A possible
-  mechanism, not verified: the force balance re-estimates the bristle state at the start of each
-  segment between bursts, which takes up a force constant within a segment (a spring over the fit
-  span's steps), while the proposal adds the term's force to the residual without that re-estimation.
+  19000-20000, not explaining) and the proposal a hydraulic term or a cubic damping. Mechanism
+  (measured 2026-12-25, seed 2): the fit span's force residual after the baseline recalibration holds
+  little of the spring (whitened chi-square 12326 over the fit span; ``force_position``'s column,
+  calibration directions projected out, gains 9 there, with a coefficient of -89 N/m for the true
+  -3000), while the validation span shows a force block ratio of 74: over the positions the fit span
+  visits (0.050-0.079 m in all), the recalibrated friction (alpha0, alpha1, alpha2, sigma1) takes up the
+  spring and extrapolates it wrongly. The earlier hypothesis (the bristle state re-estimated per
+  segment takes up the term's force) was tried: replaying the force terms with that re-estimation
+  raised the periodic term's gain to 2255 but did not make ``force_position`` win, and was not kept.
 
 Run alone: ``pytest test/test_diagnose_proposal.py``, twelve diagnoses: 71 s wall with a pool of two on
 a quiet machine, 139 s of CPU (2026-12-25).
