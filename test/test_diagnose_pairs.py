@@ -29,16 +29,10 @@ MAIN = {"friction_drift": "rate", "internal_leakage": "coefficient", "valve_tran
 
 def _run(i):
     """(index, verdict JSON) of pair ``i`` as ``hydraulic-bench pairs`` makes and diagnoses it."""
-    from hydraulic_ros.cli.bench_diagnose import sensor_chain
+    from hydraulic_ros.cli.bench_diagnose import pair_job, pair_recording
     from hydraulic_ros.diagnose.engine import diagnose
-    from hydraulic_ros.diagnose.generator import generate, model_off
-    from hydraulic_ros.model.parameters import load_parameters
 
-    a, va, b, vb = PAIRS[i]
-    p = load_parameters()
-    seed = 300 + i
-    rec = generate({a: va, b: vb}, duration=20.0, seed=seed, controller=("smc", "p")[i % 2],
-                   params=model_off(p, 0.1, seed), chain=sensor_chain("rig", i % 3 == 0))
+    rec, p = pair_recording(pair_job(i))
     return i, diagnose(rec, p, log=lambda m: None).to_json()["verdict"]
 
 

@@ -168,18 +168,31 @@ PAIRS = (
 )
 
 
-def _pair_case(args):
-    """(index, verdict effect, named effects, between, statement) of one two-effect recording."""
-    from ..diagnose.engine import diagnose
+def pair_job(i: int, first_seed: int = 300, sensors: str = "rig", duration: float = 20.0) -> tuple:
+    """The arguments of pair ``i`` in :func:`run_pair_study`: (index, seed, controller, sensors, duration);
+    the sliding-mode and proportional loops alternate."""
+    return i, first_seed + i, ("smc", "p")[i % 2], sensors, duration
+
+
+def pair_recording(job: tuple):
+    """The two-effect generator recording of a :func:`pair_job` (the model off by 10 %, hum on every
+    third pair) and the nominal parameters the diagnosis is told: (recording, parameters)."""
     from ..diagnose.generator import generate, model_off
     from ..model.parameters import load_parameters
-    i, seed, controller, sensors, duration = args
+    i, seed, controller, sensors, duration = job
     a, va, b, vb = PAIRS[i]
     p = load_parameters()
     rec = generate({a: va, b: vb}, duration=duration, seed=seed, controller=controller, params=model_off(p, 0.1, seed),
                    chain=sensor_chain(sensors, i % 3 == 0))
+    return rec, p
+
+
+def _pair_case(args):
+    """(index, verdict effect, named effects, between, statement) of one two-effect recording."""
+    from ..diagnose.engine import diagnose
+    rec, p = pair_recording(args)
     v = diagnose(rec, p, log=lambda m: None).to_json()["verdict"]
-    return i, v["effect"], [e["effect"] for e in v["effects"]], v.get("between") or [], v["statement"]
+    return args[0], v["effect"], [e["effect"] for e in v["effects"]], v.get("between") or [], v["statement"]
 
 
 def classify_pair(truth: set, verdict: str, named: list, between: list) -> str:
@@ -243,7 +256,7 @@ def run_pair_study(count: int | None = None, first_seed: int = 300, duration: fl
     from .processes import single_threaded_pool
     log = log or (lambda m: print(m, file=sys.stderr))
     n = len(PAIRS) if count is None else min(count, len(PAIRS))
-    jobs = [(i, first_seed + i, ("smc", "p")[i % 2], sensors, duration) for i in range(n)]
+    jobs = [pair_job(i, first_seed, sensors, duration) for i in range(n)]
     t0 = time.perf_counter()
     cases = []
     with single_threaded_pool(workers) as pool:

@@ -113,13 +113,13 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
     if verdict.effect == "unexplained":  # several effects at once (selection.py)
         selection = forward_selection(ev, effects, base, base_struct, cands, fold2, log=say)
         verdict, chosen = judge_model(base, selection, verdict, ev.base_mass)
-    if verdict.effect == "unexplained":  # a term outside the catalogue, as a hypothesis (proposal.py)
+    if verdict.effect in ("unexplained", "none"):  # a term outside the catalogue, as a hypothesis (proposal.py)
         partial = selection["model"] if selection and selection["model"] is not None else None
         on = (partial.fit_result.params, partial.fit_result.art, partial.heldout_eval) if partial else (*ev.cal, base)
-        verdict.proposal = propose(ev, *on, log=say)
-    elif verdict.effect == "none":  # a library term with a significant held-out gain is evidence of a mismatch
-        proposal = propose(ev, *ev.cal, base, log=say)
-        if proposal:
+        proposal = propose(ev, *on, log=say)
+        if verdict.effect == "unexplained":
+            verdict.proposal = proposal
+        elif proposal:  # behind none: a significant library term is evidence of a mismatch
             verdict = proposal_verdict(verdict, proposal)
     # 5. a recorded supply pressure tests the supply effects directly (diagnose/supply.py)
     hum_f = next((h["frequency_hz"] for h in hum.values()), None)

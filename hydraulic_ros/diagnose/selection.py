@@ -33,7 +33,7 @@ from __future__ import annotations
 from .candidates import cross_validate, fit_round, judge_structure
 from .evaluation import Evaluator
 from .thresholds import TIE
-from .verdict import is_evidence
+from .verdict import is_evidence, leftover_structure, ties_with
 
 MAX_EFFECTS = 3  # effects in one model at most
 
@@ -53,12 +53,11 @@ def _best_qualifying(cands):
 
 
 def _tied(best, cands) -> list:
-    """Effects (other than ``best``'s) with a qualifying candidate among ``cands`` within the tie margin
-    of ``best``'s held-out gain, no more elaborate than it (the parsimony rule of :func:`.verdict.judge`)."""
+    """Effects (other than ``best``'s) with a qualifying candidate among ``cands`` that ties with
+    ``best`` (:func:`.verdict.ties_with`, the rule of the single-effect verdict)."""
     out = []
     for c in sorted(cands, key=lambda c: -c.heldout_chi2_gain):
-        if (c.effect != best.effect and c.effect not in out and c.heldout_chi2_gain >= (1.0 - TIE) * best.heldout_chi2_gain
-                and len(c.variant.params) <= len(best.variant.params) and qualifies(c)[0]):
+        if c.effect != best.effect and c.effect not in out and ties_with(c, best) and qualifies(c)[0]:
             out.append(c.effect)
     return out
 
@@ -151,20 +150,10 @@ def forward_selection(ev: Evaluator, effects, base: dict, base_struct: dict, rou
 
 
 def _white(model) -> bool:
-    """Whether what ``model`` leaves is noise: every block ratio at most ``EXPLAINED_RATIO`` and, in the
-    balances it touches, no residual correlated with the command (the structure tests of
-    :func:`.verdict.explains`; a friction drift can whiten the block means and still leave a
-    command-shaped remainder that a leak beside it carries)."""
-    from .thresholds import EXPLAINED_RATIO, MAX_INPUT_XCORR
-    from .channels import channels_of
-
-    st = model.judged_stats
-    touched = set(channels_of(model.subsystems))
-    for ch, v in st.items():
-        r = v["block_ratio"]
-        if r > EXPLAINED_RATIO or (ch in touched and r > 1.0 and v.get("xcorr_u", 0.0) > MAX_INPUT_XCORR):
-            return False
-    return True
+    """Whether what ``model`` leaves is noise (:func:`.verdict.leftover_structure`: block ratios and, in
+    the balances it touches, the command correlation; a friction drift can whiten the block means and
+    still leave a command-shaped remainder that a leak beside it carries)."""
+    return not leftover_structure(model)
 
 
 def _structure_of(ev: Evaluator, model, base_struct: dict) -> dict:

@@ -105,19 +105,35 @@ def explains(c) -> tuple[bool, str]:
     ok, why = is_evidence(c)
     if not ok:
         return ok, why
+    why = leftover_structure(c)
+    return not why, why
+
+
+def leftover_structure(c) -> str:
+    """What candidate (or joint model) ``c`` leaves that is not noise, in one line, or ``""``: a
+    channel's block ratio above ``EXPLAINED_RATIO``, or, in the balances it touches, a residual
+    correlated with the command (the structure tests of :func:`explains`)."""
     touched = set(channels_of(c.subsystems))
     for ch, st in c.judged_stats.items():
         r = st["block_ratio"]
         if np.isfinite(r) and r > EXPLAINED_RATIO:
-            return False, f"leaves structure in {ch} (block ratio {r:.2f})"
+            return f"leaves structure in {ch} (block ratio {r:.2f})"
         xc = st.get("xcorr_u", 0.0)
         # the correlation is scale-free: it judges a leftover only where the block means carry more
         # than the noise (block ratio above 1); below, a command-shaped remainder is smaller than the
         # noise's own block scatter (an 8000 N/m spring's baseline misfit raises the force noise
         # estimate: what the spring leaves has block ratio 0.16 and correlation 0.52)
         if ch in touched and r > 1.0 and xc > MAX_INPUT_XCORR:
-            return False, f"leaves a residual in {ch} correlated with the command ({xc:.2f})"
-    return True, ""
+            return f"leaves a residual in {ch} correlated with the command ({xc:.2f})"
+    return ""
+
+
+def ties_with(c, top) -> bool:
+    """Whether ``c`` fits within the tie margin of ``top`` (its held-out gain at least ``1 - TIE`` of
+    ``top``'s) and is no more elaborate (parsimony: a rival with more parameters that is no better
+    does not tie)."""
+    return (c.heldout_chi2_gain >= (1.0 - TIE) * top.heldout_chi2_gain
+            and len(c.variant.params) <= len(top.variant.params))
 
 
 def statement_params(c) -> str:
@@ -198,9 +214,6 @@ def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
     rivals.sort(key=lambda c: -c.heldout_chi2_gain)
     if rivals:
         top = rivals[0]
-        # a rival within the tie margin, unless it is the more elaborate model and no better (parsimony)
-        ties = [c for c in rivals[1:] if c.heldout_chi2_gain >= (1.0 - TIE) * top.heldout_chi2_gain
-                and len(c.variant.params) <= len(top.variant.params)]
         stronger = [c for c in significant if not c.explains and c.effect != top.effect and is_evidence(c)[0]
                     and c.heldout_chi2_gain > (1.0 + TIE) * top.heldout_chi2_gain]
         if stronger:  # more evidence than the explaining effect carries: judged as a sum (selection.py)
@@ -209,6 +222,7 @@ def judge(base: dict, cands: list, where: list) -> tuple[Verdict, object]:
                   f"(held-out gain {top.heldout_chi2_gain:.0f}), but {s.effect} gains more on held-out data "
                   f"({s.heldout_chi2_gain:.0f}) and {s.why_not or 'does not explain it alone'}")
             return Verdict("unexplained", {}, st, where=where[:3], closest=s.effect), None
+        ties = [c for c in rivals[1:] if ties_with(c, top)]
         ch = _main_channel(top, base_ratios)
         what = (f"{top.effect}" + (f" ({top.form})" if top.form else "") + f": {statement_params(top)}; "
                 f"held-out chi-square gain {top.heldout_chi2_gain:.0f}, {CHANNEL_WORDS[ch]} block ratio "
@@ -267,21 +281,25 @@ def _params_words(params: dict, ci: dict) -> str:
     return ", ".join(parts)
 
 
+def _named_effects(members, gains, model, n_components) -> list:
+    """A NamedEffect per (Effect, Variant, params, ci95) of ``members``, with its gain on top of the
+    other components of the joint ``model`` (``n_components`` in all)."""
+    return [NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
+                        f" held-out chi-square gain {gains.get(e.name, 0.0):.0f} on top of the other"
+                        f"{'s' if n_components > 2 else ''}", gains.get(e.name, 0.0), candidate=model)
+            for e, v, p, ci in members]
+
+
 def _ambiguous_model(base_ratios, model, order, gains, ties, total, steps) -> Verdict:
     """The verdict of a joint model that explains the recording but with a member that a rival fits as
     well in its place (:func:`.selection.forward_selection`'s ``ties``): ``ambiguous`` between the
     first tied member and its rivals; the members that are separated from every rival are named
     (``effects``), the tied ones are not."""
-    by_name = {e.name: (e, v, p, ci) for e, v, p, ci in order}
-    tied = next(e.name for e, *_ in order if e.name in ties)
-    group = [tied] + list(ties[tied])
-    kind = {e.name: e.kind for e, *_ in order}
-    group.sort(key=lambda n: kind.get(n, "sensor" if "sensor" in n else "plant") != "sensor")
-    sure = [(e, v, p, ci) for e, v, p, ci in order if e.name not in ties]
-    named = [NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
-                         f" held-out chi-square gain {gains.get(e.name, 0.0):.0f} on top of the others", gains.get(e.name, 0.0),
-                         candidate=model) for e, v, p, ci in sure]
-    e = by_name[tied][0]
+    from .effects import by_name
+
+    e = next(e for e, *_ in order if e.name in ties)
+    group = sorted([e.name] + list(ties[e.name]), key=lambda n: by_name(n).kind != "sensor")  # sensor artefacts first
+    named = _named_effects([t for t in order if t[0].name not in ties], gains, model, len(order))
     st = (f"ambiguous between {' and '.join(group)} on the joint model: each fits as well in the place of the "
           f"other with the rest of the model in place (within the tie margin), and together with "
           + (" and ".join(n.effect for n in named) if named else "the other effects")
@@ -295,7 +313,7 @@ def _ambiguous_model(base_ratios, model, order, gains, ties, total, steps) -> Ve
     return Verdict("ambiguous", {}, st, channel=ch, separating_test=e.separating_test,
                    evidence={"heldout_chi2_gain": total, "gain_on_top_of_the_others": gains,
                              "block_ratio_before": base_ratios, "block_ratio_after": model.block_ratios},
-                   between=group, leading=tied, effects=named)
+                   between=group, leading=e.name, effects=named)
 
 
 def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) -> tuple[Verdict, object]:
@@ -343,11 +361,7 @@ def judge_model(base: dict, selection: dict, single: Verdict, base_mass: float) 
     ties = {n: t for n, t in selection.get("ties", {}).items() if t}
     if ties:
         return _ambiguous_model(base_ratios, model, order, gains, ties, total, selection["steps"]), None
-    named = []
-    for e, v, p, ci in order:
-        named.append(NamedEffect(e.name, p, f"{e.name}" + (f" ({v.label})" if v.label else "") + f": {_params_words(p, ci)};"
-                                 f" held-out chi-square gain {gains.get(e.name, 0.0):.0f} on top of the other"
-                                 f"{'s' if len(comps) > 2 else ''}", gains.get(e.name, 0.0), candidate=model))
+    named = _named_effects(order, gains, model, len(comps))
     lead = order[0]
     ch = _main_channel(model, base_ratios)
     st = ("; ".join(n.statement for n in named) + f". Together they leave every balance at the noise level (held-out "
