@@ -5,6 +5,7 @@ everything):
 
     sim                 simulator: real-time factors, speed-up against solve_ivp (Radau), accuracy
     loop                node graph at 1 kHz over DDS: rate, latency, overruns (--load N busy processes)
+    controller-cycle    the controller's own work per sample, without DDS (us)
     rig-step            emulator + bridge + controller, a 20 mm step under load: settled / stopped / oscillating
     lockstep            lockstep graph: simulated seconds per wall second
     daq-auth            cost per datagram of the DAQ link's MAC and replay window
@@ -129,6 +130,12 @@ def _loop(args):
                               rt_priority=args.rt_priority, load=args.load)
 
 
+def _controller_cycle(args):
+    from .bench_loop import run_controller_cycle_benchmark
+
+    return run_controller_cycle_benchmark()
+
+
 def _rig_step(args):
     from .bench_loop import run_rig_step
 
@@ -217,6 +224,7 @@ def _parser() -> OneLineParser:
                             "0 = normal scheduling); the estimator runs 10 below")
         p.add_argument("--load", type=_load, default=0 if name == "loop" else 2,
                        help=f"busy processes beside the graph (0..16, default {0 if name == 'loop' else 2})")
+    command("controller-cycle", _controller_cycle, "the controller's own work per sample, without DDS (us)")
     command("daq-auth", _daq_auth, "cost per datagram of the DAQ link's MAC and replay window")
     command("diagnose", _diagnose, "full diagnosis of a 30 s recording: wall time over recording time")
     p = command("shared", _shared, "the diagnosis on every shared recording against its truth")

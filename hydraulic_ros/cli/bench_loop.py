@@ -401,3 +401,58 @@ if __name__ == "__main__":
     import sys
 
     print(json.dumps(run_loop_benchmark(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0), indent=2))
+
+
+def run_controller_cycle_benchmark(samples: int = 10000, repeats: int = 5) -> dict:
+    """The controller's own work per sample, without DDS: ``samples`` serialized sensor samples (both
+    pressures, then the joint state, as plant_sim publishes them) fed straight to a
+    :class:`~hydraulic_ros.nodes.smc_controller.SmcController`'s raw-message callbacks in this process;
+    each completes a cycle (parse, assemble, correct, estimate, the law, the command and the diagnostics
+    serialized and published to no subscriber). Stamps lie ahead of the clock, so no cycle is late.
+
+    Parameters
+    ----------
+    samples : int, optional
+        Samples per repeat.
+    repeats : int, optional
+        Repeats (the median is reported).
+
+    Returns
+    -------
+    dict
+        ``cycle_us`` (median over the repeats, [us]), ``cycle_period_fraction`` (of the 1 kHz period),
+        every repeat's figure, ``cycles`` run.
+    """
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from ..nodes.messages import make_joint_state, make_pressure
+    from ..nodes.smc_controller import SmcController
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=["--ros-args", "--log-level", "warn"])
+    try:
+        node = SmcController(context=ctx)
+        t0 = time.time() + 3600.0
+        total = samples * (repeats + 1)
+        msgs = [(serialize_message(make_pressure(t0 + i * node.period, 2.0e6, "chamber_1")),
+                 serialize_message(make_pressure(t0 + i * node.period, 1.5e6, "chamber_2")),
+                 serialize_message(make_joint_state(t0 + i * node.period, 0.05 + 1e-4 * (i % 7), 0.1)))
+                for i in range(total)]
+        walls = []
+        for r in range(repeats + 1):  # the first repeat warms up
+            t = time.perf_counter()
+            for p1, p2, js in msgs[r * samples:(r + 1) * samples]:
+                node._on_p1(p1)
+                node._on_p2(p2)
+                node._on_js(js)
+            walls.append((time.perf_counter() - t) / samples)
+        cycles = node.cycles
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    us = [w * 1e6 for w in walls[1:]]
+    med = float(np.median(us))
+    return {"cycle_us": round(med, 2), "cycle_period_fraction": round(med * 1e-3, 4),
+            "repeats_us": [round(u, 2) for u in us], "cycles": cycles, "late_cycles": node.late_cycles}
