@@ -24,6 +24,22 @@ AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
   proposal (below the regression's reach; seed 7 too). Asserted: every seed either proposes
   ``leak_1_to_2`` within 30 % with its interval holding the truth, or says ``none`` with no proposal,
   and at least 4 of the 5 propose it.
+- **load spring**: 3000 N/m relaxed at 0.06 m (library term ``force_position``), seeds 2-4,
+  proportional loop, diagnosed without load_spring and every catalogue effect that can take up a
+  force of the position, the speed or the pressures (``SPRING_LEFT_OUT``). Until 2026-12-25 the
+  proposal was a force periodic in position (40 mm, gain 207, seed 2). Mechanism, measured on seed
+  2: the baseline's calibration had taken up the spring in the friction (alpha2 2372 N s/m for the
+  true 828, alpha1 346 for 184), so that the spring's regression column at that calibration gained 0;
+  and a force added to the residual instead of the model misfits every stick, where the LuGre
+  bristles carry it (at the true friction, the true spring added to the residual raised the fit
+  span's chi-square from 17657 to 34448-52605; put in the model, it lowered it to 10894). The static
+  force terms are now fitted jointly with the calibration from the nominal friction, as forces in the
+  model, beside a constant force (:func:`~hydraulic_ros.diagnose.proposal.joint_force_fit`). Measured
+  (2026-12-25, seeds 2-6): ``force_position`` first on 5 of 5, -2832, -3014, -2830, -2987, -2845 N/m
+  (-5.7 to +0.5 %), held-out gains 3748, 4420, 49689, 14676, 18361; seed 2's rest position 0.0598 m,
+  its friction re-fitted to alpha0 80.3 (truth 80.1), alpha2 844 (828), its 95 % interval
+  -2992..-2672 (just short of the truth: the other parameters 10 % off). The runner-up is a look-alike
+  (the square of the position, or the 40 mm periodic force).
 - **clean** (seeds 600-603), diagnosed with the leak case's reduced catalogue: ``none``, no proposal
   (the proposal now runs behind every ``none``; on the 80 recordings of ``hydraulic-bench false-alarms``,
   rig and white sensors, it proposed nothing either: 2026-12-25).
@@ -38,23 +54,7 @@ Known limitations, measured with the scratch runs this test was built from, not 
   ``pressure_sensor_gain`` p1 1.002 (gain 106) on seed 4. It never reaches the proposal, and called
   directly behind seed 2's ``none`` the proposal finds no significant term either (below its reach
   at 2 mm, not only behind the gate).
-- A load spring (3000 N/m relaxed at 0.06 m, library term ``force_position``) without load_spring,
-  payload_mass, friction_drift, the friction effects, the pressure-sensor effects, thermal drift and the
-  sensor nonlinearity (seed 2, proportional loop): ``unexplained`` (force block ratio 74) but the
-  proposal is a force periodic in position (40 mm, gain 207). With the pressure-sensor effects in the
-  catalogue (seeds 0-1, sliding-mode loop) the best candidate is a pressure-sensor gain (held-out gains
-  19000-20000, not explaining) and the proposal a hydraulic term or a cubic damping. Mechanism
-  (measured 2026-12-25, seed 2): the fit span's force residual after the baseline recalibration holds
-  little of the spring (whitened chi-square 12326 over the fit span; ``force_position``'s column,
-  calibration directions projected out, gains 9 there, with a coefficient of -89 N/m for the true
-  -3000), while the validation span shows a force block ratio of 74: over the positions the fit span
-  visits (0.050-0.079 m in all), the recalibrated friction (alpha0, alpha1, alpha2, sigma1) takes up the
-  spring and extrapolates it wrongly. The earlier hypothesis (the bristle state re-estimated per
-  segment takes up the term's force) was tried: replaying the force terms with that re-estimation
-  raised the periodic term's gain to 2255 but did not make ``force_position`` win, and was not kept.
-
-Run alone: ``pytest test/test_diagnose_proposal.py``, twelve diagnoses: 71 s wall with a pool of two on
-a quiet machine, 139 s of CPU (2026-12-25).
+Run alone: ``pytest test/test_diagnose_proposal.py``, fifteen diagnoses.
 All diagnoses run once in a module fixture (``workers.pool_size`` processes: one under pytest-xdist).
 """
 import pytest
@@ -70,6 +70,11 @@ LEAK = 1e-11  # m^3/(s Pa)
 SMALL_LEAK = 3e-12  # m^3/(s Pa)
 SMALL_PROPOSED_AT_LEAST = 4  # of the 5 small-leak seeds (measured 4: seeds 2-5)
 # with valve_asymmetry in the catalogue a 3e-12 leak is named valve_asymmetry 0.93 (seed 2)
+SPRING = (3000.0, 0.06)  # N/m, relaxed at m
+# the spring and every catalogue effect that can take up a force of the position, the speed or the pressures
+SPRING_LEFT_OUT = ("load_spring", "payload_mass", "friction_drift", "direction_dependent_friction",
+                   "position_dependent_friction", "pressure_dependent_friction", "pressure_sensor_offset",
+                   "pressure_sensor_gain", "thermal_drift", "position_sensor_nonlinearity", "load_compliance")
 LEAK_LEFT_OUT = ("internal_leakage", "valve_null_bias", "valve_deadband", "payload_mass", "thermal_drift",
                  "valve_underlap", "valve_asymmetry", "supply_pressure_drop", "entrained_air", "pressure_line")
 
@@ -85,17 +90,18 @@ def _run_case(args):
     kind, seed = args
     P = load_parameters()
     effects, controller = {"leak": ({"internal_leakage": LEAK}, "p"), "small_leak": ({"internal_leakage": SMALL_LEAK}, "p"),
-                           "clean": (None, ("smc", "p")[seed % 2])}[kind]
+                           "spring": ({"load_spring": SPRING}, "p"), "clean": (None, ("smc", "p")[seed % 2])}[kind]
     rec = generate(effects, duration=20.0, seed=seed, controller=controller, params=model_off(P, 0.1, seed),
                    chain=sensor_chain("rig", False))
-    names = [n for n in SHIPPED if n not in LEAK_LEFT_OUT]
+    names = [n for n in SHIPPED if n not in (SPRING_LEFT_OUT if kind == "spring" else LEAK_LEFT_OUT)]
     result = diagnose(rec, P, effect_names=names, log=lambda m: None)
     return (kind, seed), result.to_json()
 
 
 @pytest.fixture(scope="module")
 def reports():
-    jobs = [("leak", s) for s in SEEDS] + [("small_leak", s) for s in SMALL_SEEDS] + [("clean", s) for s in CLEAN_SEEDS]
+    jobs = ([("leak", s) for s in SEEDS] + [("small_leak", s) for s in SMALL_SEEDS] + [("spring", s) for s in SEEDS]
+            + [("clean", s) for s in CLEAN_SEEDS])
     with single_threaded_pool(pool_size()) as pool:
         return dict(pool.map(_run_case, jobs))
 
@@ -145,9 +151,64 @@ def test_small_leak_below_the_block_ratios_is_proposed_or_none(reports, record_p
     assert proposed >= SMALL_PROPOSED_AT_LEAST, proposed
 
 
+def test_load_spring_outside_the_catalogue_is_proposed_as_a_spring(reports, record_property):
+    """A 3000 N/m load spring relaxed at 0.06 m, diagnosed without every catalogue effect that can take
+    up a force of the position, the speed or the pressures: ``unexplained``, and the proposal's first
+    term is ``force_position`` (fitted jointly with the friction calibration, as a force in the model,
+    beside a constant force: :func:`~hydraulic_ros.diagnose.proposal.joint_force_fit`), its
+    coefficient within 30 % of the spring's -3000 N/m (measured -5.6, +0.5, -5.7 % on seeds 2-4) and
+    the rest position it implies, ``x_mid - constant / k``, within 2 mm of 0.06 m (measured 0.0598 m on
+    seed 2); the force balance's held-out NRMSE falls with it."""
+    from hydraulic_ros.diagnose.thresholds import SIGNIFICANT_GAIN
+    from hydraulic_ros.model.parameters import load_parameters
+
+    x_mid = 0.5 * load_parameters()["stroke"]  # the library's position terms are about mid-stroke
+    errors, rests = [], []
+    for rep in _reports_of(reports, "spring"):
+        v = rep["verdict"]
+        assert v["effect"] == "unexplained", v["statement"][:300]
+        p = v["proposal"][0]
+        assert (p["balance"], p["term"]) == ("force", "force_position"), [(q["balance"], q["term"]) for q in v["proposal"]]
+        assert p["heldout_chi2_gain"] >= SIGNIFICANT_GAIN and p["ci95"][1] < 0.0, p
+        errors.append(p["coefficient"] / -SPRING[0] - 1.0)
+        assert abs(errors[-1]) <= PARAMETER_TOLERANCE, (p["coefficient"], p["ci95"])
+        rests.append(x_mid - p["fitted_with"]["constant_force_N"] / p["coefficient"])
+        assert abs(rests[-1] - SPRING[1]) <= 2e-3, rests[-1]
+        assert p["fit_after"]["force"] < p["fit_before"]["force"], (p["fit_before"], p["fit_after"])
+    record_property("relative_errors", errors)
+    record_property("rest_positions_m", rests)
+
+
 def test_clean_recordings_get_none_and_no_proposal(reports):
     """Clean recordings diagnosed with the leak case's reduced catalogue: ``none`` and an empty proposal
     (the proposal runs behind the ``none`` and finds no significant term)."""
     for rep in _reports_of(reports, "clean"):
         assert rep["verdict"]["effect"] == "none", rep["verdict"]["statement"][:400]
         assert rep["verdict"]["proposal"] == []
+
+
+def test_a_force_in_the_model_is_the_plants_own_load_spring():
+    """``BalanceModel.with_extra_force`` (how a joint force term enters the force balance) with the
+    spring's force -k (x - x0) gives the force residual of the plant model's own load_spring parameters,
+    bristle states and left-out samples included (measured: 2e-13 N apart, against a 13 N rms residual
+    without the spring)."""
+    import numpy as np
+
+    from hydraulic_ros.diagnose.generator import generate
+    from hydraulic_ros.diagnose.model import BalanceModel
+    from hydraulic_ros.diagnose.sensors import SensorArtefacts
+    from hydraulic_ros.model.parameters import load_parameters
+
+    P = load_parameters()
+    m = BalanceModel(generate({"load_spring": SPRING}, duration=6.0, seed=3, controller="p"), P["stroke"])
+    art = SensorArtefacts()
+    x = m.kinematics(art).xs
+    spring = P.replace(load_spring_stiffness=SPRING[0], load_spring_position=SPRING[1])
+    pushed = m.with_extra_force(-SPRING[0] * (x - SPRING[1]))
+    for span in ("fit", "val"):
+        a = m.residuals(spring, art, span, ("force",))["force"]
+        b = pushed.residuals(P, art, span, ("force",))["force"]
+        without = m.residuals(P, art, span, ("force",))["force"]
+        ok = np.isfinite(a)
+        assert np.array_equal(ok, np.isfinite(b)) and ok.sum() > 1000
+        assert np.max(np.abs(a[ok] - b[ok])) < 1e-6 * np.sqrt(np.mean(without[ok] ** 2))  # round-off, not physics

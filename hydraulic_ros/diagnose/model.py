@@ -336,6 +336,20 @@ class BalanceModel:
         other._meas_cache = {}
         return other
 
+    def with_extra_force(self, force) -> "BalanceModel":
+        """This model with an extra force ``force`` [N] (per sample, + in the direction of x_p) on the
+        piston: the force balance as if chamber 1's pressure pushed ``force / A1`` more, so that the
+        per-segment bristle states are estimated with it (a static force is carried by the bristles,
+        not by a residual offset). How a force term of the proposal's library changes the force balance.
+        The hydraulic balance is unchanged."""
+        import copy
+
+        other = copy.copy(self)
+        other.force_offset = np.ascontiguousarray(force, float)
+        return other
+
+    force_offset = None  # extra force on the piston [N] per sample (with_extra_force), None: none
+
     def _behind_hoses(self, P, art, kin, p1, p2):
         """The chambers' pressures behind the hoses: the measured ports less the hose drop, the drop
         from the smoothed ports (:func:`.balances.chambers_behind_hoses` lags the chambers behind the
@@ -355,6 +369,8 @@ class BalanceModel:
         p2 = np.ascontiguousarray(art.true_pressure(self.p["p2"], "p2"))
         if params["line_resistance"] >= LINE_NEGLIGIBLE:  # the sensors read the ports: the chambers are behind the hoses
             p1, p2 = self._behind_hoses(P, art, kin, p1, p2)
+        if self.force_offset is not None:
+            p1 = np.ascontiguousarray(p1 + self.force_offset / params.area_1)
         res = np.full(self.n, np.nan)
         zs = np.empty(self.n)
         inside = (self.seg_start >= a) & (self.seg_stop <= b)

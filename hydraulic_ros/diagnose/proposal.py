@@ -23,6 +23,7 @@ balances with a significant held-out gain are the proposal.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -61,6 +62,10 @@ class Term:
         unit coefficient, m^3/s; ``force``: N; ``sensor``: m; ``valve``: V). Two columns (n x 2 for
         a force or spool term) are a pair fitted together (sine and cosine); the coefficient
         reported is their amplitude.
+    joint : bool
+        A static force term (in position, velocity, pressures): fitted jointly with the force
+        balance's calibration from the nominal friction, as a force in the model (:func:`joint_force_fit`),
+        with a constant force beside it (a spring's rest position) unless ``constant`` is the term itself.
     """
 
     name: str
@@ -68,6 +73,8 @@ class Term:
     words: str
     unit: str
     basis: Callable
+    joint: bool = False
+    constant: bool = False  # the term is the constant force itself (no second constant beside it)
 
 
 def _sgn_moving(v):
@@ -127,8 +134,9 @@ def _library() -> tuple:
         Term("area_2", "hydraulic", "chamber 2's effective piston area larger (a flow into it proportional to the "
              "velocity)", "m^2", _flows(None, lambda s: s["v"])),
     ]
-    t += [
-        Term("force_constant", "force", "a constant force pushing the piston down", "N", lambda s: np.ones_like(s["v"])),
+    static = [  # static force terms: fitted jointly with the calibration (Term.joint)
+        Term("force_constant", "force", "a constant force on the piston (+: towards larger x_p)", "N",
+             lambda s: np.ones_like(s["v"]), constant=True),
         Term("force_velocity_squared", "force", "a friction force proportional to the velocity squared "
              "(quadratic damping)", "N s^2/m^2", lambda s: s["v"] * np.abs(s["v"])),
         Term("force_velocity_cubed", "force", "a friction force proportional to the velocity cubed", "N s^3/m^3",
@@ -151,9 +159,10 @@ def _library() -> tuple:
              "N/m", lambda s: _sgn_moving(s["v"]) * (s["x"] - s["x_mid"])),
     ]
     for lam in POSITION_PERIODS:
-        t.append(Term(f"force_periodic_{lam * 1e3:g}mm", "force", f"a force periodic in the position with a period of "
+        static.append(Term(f"force_periodic_{lam * 1e3:g}mm", "force", f"a force periodic in the position with a period of "
                       f"{lam * 1e3:g} mm", "N", lambda s, lam=lam: np.stack(
                           [np.sin(2 * math.pi * s["x"] / lam), np.cos(2 * math.pi * s["x"] / lam)], axis=1)))
+    t += [dataclasses.replace(x, joint=True) for x in static]
     for f in MODE_FREQUENCIES:
         for z in MODE_DAMPING:
             t.append(Term(f"mode_{f:g}hz_{z:g}", "force", f"a lightly damped mode at {f:g} Hz (damping ratio {z:g}) "
@@ -276,7 +285,14 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
         subs = {"hydraulic": ("hydraulic",), "force": ("force",), "sensor": ("hydraulic", "force"),
                 "valve": ("valve",)}[balance]
         chans = channels_of(subs)
-        terms = [t for t in LIBRARY if t.balance == balance]
+        terms = [t for t in LIBRARY if t.balance == balance and not t.joint]
+        if balance == "force":  # the static force terms: each fitted jointly with the calibration
+            for t in (t for t in LIBRARY if t.joint):
+                p = joint_force_fit(ev, params, art, t, sig, base_eval)
+                if p is not None:
+                    found.append(p)
+                    say(f"diagnose: proposal: force balance, {t.words}: coefficient {p.coefficient:.4g} {t.unit} "
+                        f"(with the calibration re-fitted), held-out gain {p.heldout_chi2_gain:.0f}")
         proj = CalibrationProjection(m, params, art, ev.calibration_params(subs), subs, ev.base_mass)
         y = proj.project(_vector(ev, params, art, {c: fit_res[c] for c in chans}))
         cols = {}
@@ -311,6 +327,92 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
                     f"held-out gain {p.heldout_chi2_gain:.0f}")
     found.sort(key=lambda p: -p.heldout_chi2_gain)
     return [p for p in found if p.heldout_chi2_gain >= SIGNIFICANT_GAIN][:MAX_TERMS]
+
+
+def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
+    """One static force term fitted jointly with the force balance's calibration, as a force in the
+    model; the Proposal if it is significant on the fit span and its coefficient's interval excludes 0.
+
+    Why not a column of the regression: the calibrated friction takes up a force of the position or
+    the pressures over the positions and speeds the fit span visits (a 3000 N/m load spring: the
+    viscous coefficient 2.6 times the truth, the regression's spring column then gaining 0), and the
+    LuGre bristles carry any force while the piston sticks (a force added to the residual, not to
+    the model, misfits every stick). So the term is a force on the piston in the model
+    (:meth:`.model.BalanceModel.with_extra_force`, the bristle states estimated with it), beside a
+    constant force (a spring's rest position, unless the term is the constant), its coefficients and
+    the calibration (alpha0, alpha1, alpha2, sigma1) fitted together on the fit span from the nominal
+    friction, as the baseline's calibration was. It is judged on the validation span with those
+    values against the baseline (:meth:`.evaluation.Evaluator.heldout`).
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The recording's evaluator.
+    params, art : PlantParameters, SensorArtefacts
+        The model whose residual is explained (its other effects stay as they are).
+    term : Term
+        A ``joint`` force term.
+    sig : dict
+        :func:`signals`.
+    base_eval : dict
+        ``params``' held-out evaluation.
+
+    Returns
+    -------
+    Proposal or None
+        ``fitted_with``: the constant force [N] and the re-fitted calibration.
+    """
+    from .evaluation import CALIBRATION_ITERATIONS
+    from .fitting import Param, apply_values, fit
+
+    m = ev.model
+    B = np.asarray(term.basis(sig), float).reshape(m.n, -1)
+    n_term = B.shape[1]
+    if not term.constant:
+        B = np.concatenate([B, np.ones((m.n, 1))], axis=1)
+    coefs = [Param(f"{term.name}[{j}]", f"force:{j}", term.unit if j < n_term else "N", -1e15, 1e15,
+                   1.0 / max(float(np.sqrt(np.mean(B[:, j] ** 2))), 1e-12)) for j in range(B.shape[1])]  # 1 N rms a step
+    cal = ev.calibration_params(("force",))
+    start, _ = apply_values(params, art, {p: ev.nominal[p.name] for p in cal}, ev.base_mass)
+    r = fit(m, start, art, cal + coefs, ("force",), max_iter=CALIBRATION_ITERATIONS, base_mass=ev.base_mass,
+            extra_force=B)
+    ev.evaluations += r.nfev
+    F = B @ np.array([r.values[p] for p in coefs])
+    fitted = m.with_extra_force(F)
+
+    def chi2(model, pp, span):
+        v = _vector(ev, pp, art, model.residuals(pp, art, span, ("force",)))
+        return float(v @ v)
+
+    if chi2(m, params, "fit") - chi2(fitted, r.params, "fit") < SIGNIFICANT_GAIN:
+        return None
+    c = np.array([r.values[p] for p in coefs[:n_term]])
+    lo_hi = [r.ci95.get(p, (-math.inf, math.inf)) for p in coefs[:n_term]]
+    if n_term == 2:  # a sine/cosine pair: the amplitude, its interval from the two coefficients' half-widths
+        value = float(np.hypot(*c))
+        hw = float(np.hypot(*[(b - a) / 2.0 for a, b in lo_hi]))
+        ci = [value - hw, value + hw]
+    else:
+        value = float(c[0])
+        ci = [float(lo_hi[0][0]), float(lo_hi[0][1])]
+    if ci[0] <= 0.0 <= ci[1]:
+        return None
+    val_res = base_eval["res"]
+    after = {"force": fitted.residuals(r.params, art, "val", ("force",))["force"]}
+    stats_b = {"force": ev.channel_statistics("force", val_res["force"])}
+    stats_a = {"force": ev.channel_statistics("force", after["force"])}
+    full = dict(val_res)
+    full.update(after)
+    before_fit = ev.nrmse(val_res, params)
+    after_fit = ev.nrmse(full, r.params)
+    with_ = {p.name: float(r.values[p]) for p in cal}
+    if not term.constant:
+        with_["constant_force_N"] = float(r.values[coefs[-1]])
+    return Proposal(balance="force", term=term.name, words=term.words, unit=term.unit, coefficient=value, ci95=ci,
+                    heldout_chi2_gain=float(stats_b["force"]["chi2"] - stats_a["force"]["chi2"]),
+                    fit_before={"force": before_fit["force"]}, fit_after={"force": after_fit["force"]},
+                    block_ratio_before={"force": stats_b["force"]["block_ratio"]},
+                    block_ratio_after={"force": stats_a["force"]["block_ratio"]}, fitted_with=with_)
 
 
 def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out):

@@ -23,6 +23,8 @@ def summary_text(rep: dict) -> str:
                   f"{pr['coefficient']:.4g} {pr['unit']} (95 % {_fmt(pr['ci95'][0])} .. {_fmt(pr['ci95'][1])}), held-out "
                   f"chi-square gain {pr['heldout_chi2_gain']:.0f}; held-out NRMSE "
                   + ", ".join(f"{c} {_fmt(pr['fit_before'][c])} -> {_fmt(pr['fit_after'][c])}" for c in pr["fit_before"])
+                  + ("; fitted with " + ", ".join(f"{k} {_fmt(v)}" for k, v in pr["fitted_with"].items())
+                     if pr.get("fitted_with") else "")
                   + ". A term outside the catalogue; --write-params does not write it.", ""]
     val = rep["validation"]
     if "f_start_hz" in val:  # Bode diagnosis

@@ -172,6 +172,9 @@ class Proposal:
         Held-out gain of the term on top of the model the verdict ends with.
     fit_before, fit_after : dict
         Held-out NRMSE of the balance's channels without and with the term.
+    fitted_with : dict
+        What was fitted beside a joint force term (``constant_force_N`` [N]; the calibration
+        ``alpha0`` [N], ``alpha1`` [N], ``alpha2`` [N s/m], ``sigma1`` [N s/m]); empty for a regression term.
     """
 
     balance: str
@@ -185,6 +188,7 @@ class Proposal:
     fit_after: dict
     block_ratio_before: dict = field(default_factory=dict)
     block_ratio_after: dict = field(default_factory=dict)
+    fitted_with: dict = field(default_factory=dict)  # fitted beside the term: a constant force [N], the calibration
 
     def to_json(self) -> dict:
         """Its ``report.json`` form: public fields as JSON-ready values (hidden working objects left out)."""
