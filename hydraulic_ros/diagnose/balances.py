@@ -25,6 +25,8 @@ added there is what the diagnosis fits.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit, prange
 from scipy.linalg import expm
@@ -483,13 +485,25 @@ def load_coupling_force(P, x, v, a, dt: float) -> np.ndarray:
     ``1/(2 zeta)``, over 100 for light damping) amplifies any error there; the position carries the
     few tens of hertz that drive the load. ``x``, ``v``, ``a``: piston position [m], velocity [m/s],
     acceleration [m/s^2] per sample."""
-    from scipy.linalg import expm
-
     m_l = P[IDX_LOAD_M]
     if m_l <= 0.0:
         return np.zeros_like(x)
     w = 2.0 * np.pi * P[IDX_LOAD_F]
     c = 2.0 * P[IDX_LOAD_Z] * w
+    phi, g1, g2 = (m.copy() for m in _coupling_hold_matrices(float(w), float(c), float(dt)))
+    u = np.stack([x, v, np.full_like(x, P[IDX_G])], axis=1)
+    xl = _first_order_hold(np.ascontiguousarray(phi), np.ascontiguousarray(g1 - g2), np.ascontiguousarray(g2),
+                           np.ascontiguousarray(u), np.array([x[0] - P[IDX_G] / (w * w), v[0]]))
+    a_l = w * w * (x - xl[:, 0]) + c * (v - xl[:, 1]) - P[IDX_G]
+    return m_l * (a_l - a)
+
+
+@functools.lru_cache(maxsize=256)
+def _coupling_hold_matrices(w: float, c: float, dt: float):
+    """The coupling's discrete first-order-hold matrices (phi, g1, g2) for ``x_L'' = w^2 (x - x_L) +
+    c (v - v_L) - g`` over one sample ``dt`` (block matrix exponential); cached: a diagnosis asks for
+    the same coupling hundreds of times (the load's frequency scan, the fits' Jacobians). Callers copy
+    what they change."""
     A = np.array([[0.0, 1.0], [-w * w, -c]])
     B = np.array([[0.0, 0.0, 0.0], [w * w, c, -1.0]])  # inputs (x, v, g)
     M = np.zeros((8, 8))
@@ -497,12 +511,7 @@ def load_coupling_force(P, x, v, a, dt: float) -> np.ndarray:
     M[:2, 2:5] = B * dt
     M[2:5, 5:8] = np.eye(3)
     F = expm(M)
-    phi, g1, g2 = F[:2, :2], F[:2, 2:5], F[:2, 5:8]
-    u = np.stack([x, v, np.full_like(x, P[IDX_G])], axis=1)
-    xl = _first_order_hold(np.ascontiguousarray(phi), np.ascontiguousarray(g1 - g2), np.ascontiguousarray(g2),
-                           np.ascontiguousarray(u), np.array([x[0] - P[IDX_G] / (w * w), v[0]]))
-    a_l = w * w * (x - xl[:, 0]) + c * (v - xl[:, 1]) - P[IDX_G]
-    return m_l * (a_l - a)
+    return F[:2, :2].copy(), F[:2, 2:5].copy(), F[:2, 5:8].copy()
 
 
 @njit(cache=True)
@@ -528,10 +537,15 @@ def _first_order_hold(phi, g0, g1, u, s0):
     return out
 
 
+Z_STEP_TOL = 1e-9  # Gauss-Newton step on a segment's initial bristle state, of its range g/sigma0, counted as converged
+
+
 @njit(cache=True, parallel=True)
 def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_iter, res, zs):
     """Force-balance residual [N] on the segments [seg_start[s], seg_stop[s]), each segment's initial
-    bristle state fitted (Gauss-Newton, ``n_iter`` steps, from the quasi-static z of its first sample);
+    bristle state fitted (Gauss-Newton, at most ``n_iter`` steps, from the quasi-static z of its first
+    sample, until a step is below ``Z_STEP_TOL`` of the bristle's range: the residual is nearly linear in
+    the initial state, and one step lands within 1e-12 N of eight on the generator's recordings);
     segments in parallel. Samples outside every segment are not written."""
     n_seg = seg_start.shape[0]
     jac = np.zeros(x.shape[0])
@@ -544,16 +558,19 @@ def force_kernel(P, x, v, speed, a, p1, p2, t_start, dt, seg_start, seg_stop, n_
              - P[IDX_KSPRING] * (x[k0] - P[IDX_XSPRING]) - (P[IDX_S1] + viscous_coefficient(v[k0], P, t_start + k0 * dt)) * v[k0])
         zmax = g / P[IDX_S0]
         z0 = min(max(f / P[IDX_S0], -zmax), zmax)
+        _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac, zs)
         for it in range(n_iter):
-            _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac, zs)
             num = 0.0
             den = 0.0
             for k in range(k0, k1):
                 num += jac[k] * res[k]
                 den += jac[k] * jac[k]
-            if den > 0.0:
-                z0 -= num / den
-        _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac, zs)
+            step = num / den if den > 0.0 else 0.0
+            # converged (the residual is nearly linear in z0: one step usually lands): the residual in hand is final
+            if abs(step) <= Z_STEP_TOL * zmax:
+                break
+            z0 -= step
+            _force_segment(P, x, v, speed, a, p1, p2, t_start, dt, k0, k1, z0, res, jac, zs)
 
 
 # ----------------------------------------------------------------------------- kinematics

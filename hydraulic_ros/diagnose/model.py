@@ -19,11 +19,13 @@ from scipy.signal import savgol_coeffs, savgol_filter
 from .balances import (LINE_NEGLIGIBLE, Kinematics, burst_mask, chambers_behind_hoses, chambers_from_ports, force_kernel, hydraulic_kernel,
                        hydraulic_line_kernel, load_coupling_force, segment_bounds, segments, valve_prediction,
                        window_residuals)
+from ..model.parameters import IDX_LOAD_F, IDX_LOAD_M, IDX_LOAD_Z
 from .channels import CHANNELS
 from .noise import ChannelNoise, white_noise_std
 from .sensors import SensorArtefacts, find_mains_hum, position_from_lagged
 
 WINDOW = 500  # samples per hydraulic replay window
+_LOAD_IDX = [IDX_LOAD_M, IDX_LOAD_F, IDX_LOAD_Z]  # plant-array slots the rigid force balance does not read
 N_SUB = 1  # substeps per sample of the hydraulic replay (2 changes it by < 0.5 Pa)
 Z_ITER = 3  # Gauss-Newton steps for each force segment's initial bristle state
 START_SMOOTHER = (21, 2)  # Savitzky-Golay window and order of a hydraulic window's start-pressure estimate
@@ -36,6 +38,16 @@ class Span:
     start: int
     stop: int
     windows: np.ndarray  # hydraulic window starts
+
+
+def _same_artefacts(a, b) -> bool:
+    """Equal sensor artefacts (False when a field is an array and they cannot be compared at once)."""
+    if a is b:
+        return True
+    try:
+        return bool(a == b)
+    except ValueError:
+        return False
 
 
 class BalanceModel:
@@ -365,6 +377,22 @@ class BalanceModel:
 
     def _force(self, params, art, kin, a, b):
         P = params.to_array()
+        rigid = self._rigid_force(P, params, art, kin, a, b)
+        if params["load_mass"] > 0.0:  # a load on a compliant coupling, driven by the piston
+            return rigid - load_coupling_force(P, kin.x, kin.vf, kin.a, self.dt)[a:b]
+        return rigid
+
+    def _rigid_force(self, P, params, art, kin, a, b):
+        """The rigid piston's force residual on [a, b) (a fresh array). The last one is kept: it does not
+        depend on the load-coupling parameters, so the load's frequency scan and fits, which change only
+        those, reuse it (same plant array less the load entries, same artefacts, kinematics, extra force
+        and span)."""
+        key = P.copy()
+        key[_LOAD_IDX] = 0.0
+        memo = self.__dict__.get("_rigid_memo")
+        if (memo is not None and memo[1] is kin and memo[2] is self.force_offset and memo[3] == (a, b)
+                and _same_artefacts(memo[4], art) and np.array_equal(memo[0], key)):
+            return memo[5].copy()
         p1 = np.ascontiguousarray(art.true_pressure(self.p["p1"], "p1"))
         p2 = np.ascontiguousarray(art.true_pressure(self.p["p2"], "p2"))
         if params["line_resistance"] >= LINE_NEGLIGIBLE:  # the sensors read the ports: the chambers are behind the hoses
@@ -377,6 +405,6 @@ class BalanceModel:
         force_kernel(P, kin.xs, kin.vf, kin.speed, kin.a, p1, p2, 0.0, self.dt,
                      np.ascontiguousarray(self.seg_start[inside]), np.ascontiguousarray(self.seg_stop[inside]),
                      Z_ITER, res, zs)
-        if params["load_mass"] > 0.0:  # a load on a compliant coupling, driven by the piston
-            res = res - load_coupling_force(P, kin.x, kin.vf, kin.a, self.dt)
-        return res[a:b]
+        out = res[a:b].copy()
+        self._rigid_memo = (key, kin, self.force_offset, (a, b), art, out)
+        return out.copy()
