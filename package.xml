@@ -22,8 +22,10 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- numba (pip: numba) compiles the stiff simulator; rosbags (pip: rosbags) reads/writes rosbag2 without ROS -->
+  <!-- numba (pip: numba) compiles the stiff simulator; rosbags (pip: rosbags) reads/writes rosbag2 without ROS;
+       threadpoolctl (pip: threadpoolctl) keeps the diagnosis' BLAS on one thread -->
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

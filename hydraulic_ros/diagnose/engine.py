@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import effects as effects_pkg
 from .balances import BURST_ACCEL, BURST_ACCEL_SHORT, BURST_PAD
@@ -70,6 +71,15 @@ def diagnose(rec, params, effect_names=None, fit_fraction: float = 0.6, log=None
     ValueError
         When the recording is too short (:data:`MIN_DURATION`).
     """
+    # BLAS single-threaded while it runs: the diagnosis' least squares are tall and thin (tens of thousands
+    # of residuals, 1-6 columns), and OpenBLAS' threads on them cost more than they share (measured on 2
+    # cores: a 30 s recording in 8.19 s with two BLAS threads, 5.00 s with one)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _diagnose(rec, params, effect_names, fit_fraction, log)
+
+
+def _diagnose(rec, params, effect_names, fit_fraction, log) -> Diagnosis:
+    """:func:`diagnose`'s work (BLAS limits set by the caller)."""
     t0 = time.perf_counter()
     ev = Evaluator(rec, params, fit_fraction, log=log)
     say = ev.log
