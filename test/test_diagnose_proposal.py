@@ -34,7 +34,7 @@ AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
   bristles carry it (at the true friction, the true spring added to the residual raised the fit
   span's chi-square from 17657 to 34448-52605; put in the model, it lowered it to 10894). The static
   force terms are now fitted jointly with the calibration from the nominal friction, as forces in the
-  model, beside a constant force (:func:`~hydraulic_ros.diagnose.proposal.joint_force_fit`). Measured
+  model, beside a constant force (:func:`~hydraulic_ros.diagnose.proposal.joint_fit`). Measured
   (2026-12-25, seeds 2-6): ``force_position`` first on 5 of 5, -2832, -3014, -2830, -2987, -2845 N/m
   (-5.7 to +0.5 %), held-out gains 3748, 4420, 49689, 14676, 18361; seed 2's rest position 0.0598 m,
   its friction re-fitted to alpha0 80.3 (truth 80.1), alpha2 844 (828), its 95 % interval
@@ -43,20 +43,26 @@ AR(1) pressure noise pole 0.95 and spikes, no hum; 20 s, Rosenbrock at 0.25 ms):
 - **clean** (seeds 600-603), diagnosed with the leak case's reduced catalogue: ``none``, no proposal
   (the proposal now runs behind every ``none``; on the 80 recordings of ``hydraulic-bench false-alarms``,
   rig and white sensors, it proposed nothing either: 2026-12-25).
-
-Known limitations, measured with the scratch runs this test was built from, not tested here:
-- A cubic position-sensor error ``x + c (x - x_mid)^3`` (library term ``position_cubic``), sliding-mode
-  loop, seeds 2-3: with the full catalogue at 0.8 mm at the run's farthest sample it is named
-  ``position_sensor_nonlinearity`` (a quadratic about a fitted centre; gains 263, 337: the runs visit
-  one side of mid-stroke more than the other); at 2 mm without it, ``position_dependent_friction`` (a
-  bump at the far end, gains 110, 305); at 2 mm without both and the other look-alikes (load_spring,
-  sensor_lag), ``none`` on seeds 2-3 (block ratios at most p1 2.07, force 1.86) and
-  ``pressure_sensor_gain`` p1 1.002 (gain 106) on seed 4. It never reaches the proposal, and called
-  directly behind seed 2's ``none`` the proposal finds no significant term either (below its reach
-  at 2 mm, not only behind the gate).
-Run alone: ``pytest test/test_diagnose_proposal.py``, fifteen diagnoses.
+- **cubic LVDT error** ``x + c (x - x_mid)^3`` (library term ``position_cubic``), 2 mm at the run's
+  farthest sample, sliding-mode loop, seeds 2-6, diagnosed without position_sensor_nonlinearity,
+  position_dependent_friction, load_spring and sensor_lag (``CUBIC_LEFT_OUT``). Until 2026-12-25:
+  ``none`` on seeds 2-3 (block ratios at most p1 2.07, force 1.86), ``pressure_sensor_gain`` p1 1.002
+  (gain 106) on seed 4, and the regression called behind seed 2's ``none`` found no significant
+  term. Mechanism as for the spring: the baseline's calibration takes part of it up; the sensor terms
+  are now fitted jointly with both balances' calibration, the position corrected before them
+  (solved for the true position by iteration: the error changes its own basis by 20 % at 2 mm). Measured (2026-12-25):
+  ``unexplained`` with ``position_cubic`` first on seeds 2, 3, 5, 6: 95.1, 54.9, 126.7, 260.1 for the
+  injected 95.8, 59.9, 128.7, 287.3 1/m^2 (-0.7, -8.4, -1.6, -9.5 %; gains 463, 474, 518, 1017); the
+  runner-up ``position_quadratic``. Seed 4 still names the pressure-sensor gain (a named effect stops
+  the proposal). Without the fixed point the coefficients were 23-28 % low. With the full catalogue at
+  0.8 mm it is named ``position_sensor_nonlinearity`` (a quadratic about a fitted centre; gains 263,
+  337: the runs visit one side of mid-stroke more than the other).
+Run alone: ``pytest test/test_diagnose_proposal.py``, twenty diagnoses (63 s on 2 cores, 2026-12-25).
 All diagnoses run once in a module fixture (``workers.pool_size`` processes: one under pytest-xdist).
 """
+import dataclasses
+
+import numpy as np
 import pytest
 from workers import pool_size
 
@@ -75,6 +81,10 @@ SPRING = (3000.0, 0.06)  # N/m, relaxed at m
 SPRING_LEFT_OUT = ("load_spring", "payload_mass", "friction_drift", "direction_dependent_friction",
                    "position_dependent_friction", "pressure_dependent_friction", "pressure_sensor_offset",
                    "pressure_sensor_gain", "thermal_drift", "position_sensor_nonlinearity", "load_compliance")
+CUBIC_MM = 2.0  # mm: a cubic LVDT error x + c (x - x_mid)^3, this large at the run's farthest sample
+CUBIC_PROPOSED_AT_LEAST = 4  # of the 5 seeds (measured 4: seeds 2, 3, 5, 6)
+# the sensor nonlinearity and its look-alikes (a position-dependent force or friction, a lag)
+CUBIC_LEFT_OUT = ("position_sensor_nonlinearity", "position_dependent_friction", "load_spring", "sensor_lag")
 LEAK_LEFT_OUT = ("internal_leakage", "valve_null_bias", "valve_deadband", "payload_mass", "thermal_drift",
                  "valve_underlap", "valve_asymmetry", "supply_pressure_drop", "entrained_air", "pressure_line")
 
@@ -90,18 +100,24 @@ def _run_case(args):
     kind, seed = args
     P = load_parameters()
     effects, controller = {"leak": ({"internal_leakage": LEAK}, "p"), "small_leak": ({"internal_leakage": SMALL_LEAK}, "p"),
-                           "spring": ({"load_spring": SPRING}, "p"), "clean": (None, ("smc", "p")[seed % 2])}[kind]
+                           "spring": ({"load_spring": SPRING}, "p"), "cubic": (None, "smc"),
+                           "clean": (None, ("smc", "p")[seed % 2])}[kind]
     rec = generate(effects, duration=20.0, seed=seed, controller=controller, params=model_off(P, 0.1, seed),
                    chain=sensor_chain("rig", False))
-    names = [n for n in SHIPPED if n not in (SPRING_LEFT_OUT if kind == "spring" else LEAK_LEFT_OUT)]
-    result = diagnose(rec, P, effect_names=names, log=lambda m: None)
-    return (kind, seed), result.to_json()
+    extra = {}
+    if kind == "cubic":  # the LVDT reads x + c (x - x_mid)^3 (no catalogue effect has a cubic)
+        x, x_mid = np.asarray(rec.x_p), 0.5 * P["stroke"]
+        extra["c"] = c = CUBIC_MM * 1e-3 / float(np.max(np.abs(x - x_mid))) ** 3
+        rec = dataclasses.replace(rec, x_p=x + c * (x - x_mid) ** 3)
+    left_out = {"spring": SPRING_LEFT_OUT, "cubic": CUBIC_LEFT_OUT}.get(kind, LEAK_LEFT_OUT)
+    result = diagnose(rec, P, effect_names=[n for n in SHIPPED if n not in left_out], log=lambda m: None)
+    return (kind, seed), result.to_json() | extra
 
 
 @pytest.fixture(scope="module")
 def reports():
     jobs = ([("leak", s) for s in SEEDS] + [("small_leak", s) for s in SMALL_SEEDS] + [("spring", s) for s in SEEDS]
-            + [("clean", s) for s in CLEAN_SEEDS])
+            + [("cubic", s) for s in SMALL_SEEDS] + [("clean", s) for s in CLEAN_SEEDS])
     with single_threaded_pool(pool_size()) as pool:
         return dict(pool.map(_run_case, jobs))
 
@@ -155,7 +171,7 @@ def test_load_spring_outside_the_catalogue_is_proposed_as_a_spring(reports, reco
     """A 3000 N/m load spring relaxed at 0.06 m, diagnosed without every catalogue effect that can take
     up a force of the position, the speed or the pressures: ``unexplained``, and the proposal's first
     term is ``force_position`` (fitted jointly with the friction calibration, as a force in the model,
-    beside a constant force: :func:`~hydraulic_ros.diagnose.proposal.joint_force_fit`), its
+    beside a constant force: :func:`~hydraulic_ros.diagnose.proposal.joint_fit`), its
     coefficient within 30 % of the spring's -3000 N/m (measured -5.6, +0.5, -5.7 % on seeds 2-4) and
     the rest position it implies, ``x_mid - constant / k``, within 2 mm of 0.06 m (measured 0.0598 m on
     seed 2); the force balance's held-out NRMSE falls with it."""
@@ -177,6 +193,27 @@ def test_load_spring_outside_the_catalogue_is_proposed_as_a_spring(reports, reco
         assert p["fit_after"]["force"] < p["fit_before"]["force"], (p["fit_before"], p["fit_after"])
     record_property("relative_errors", errors)
     record_property("rest_positions_m", rests)
+
+
+def test_cubic_position_sensor_error_is_proposed_and_sized(reports, record_property):
+    """A cubic LVDT error (2 mm at the run's farthest sample, sliding-mode loop), diagnosed without the
+    sensor nonlinearity and its look-alikes: on at least 4 of 5 seeds the proposal's first term is
+    ``position_cubic`` (the position corrected before both balances, fitted jointly with their
+    calibration), within 30 % of the injected coefficient (measured -0.7, -8.4, -1.6, -9.5 % on
+    seeds 2, 3, 5, 6; seed 4 names a pressure-sensor gain of 1.002 at held-out gain 106, a look-alike
+    just over the significance); no proposal names another term first."""
+    proposed, errors = 0, []
+    for rep in _reports_of(reports, "cubic"):
+        v = rep["verdict"]
+        if not v["proposal"]:
+            continue
+        p = v["proposal"][0]
+        assert (p["balance"], p["term"]) == ("sensor", "position_cubic"), [(q["balance"], q["term"]) for q in v["proposal"]]
+        errors.append(p["coefficient"] / rep["c"] - 1.0)
+        assert abs(errors[-1]) <= PARAMETER_TOLERANCE, (p["coefficient"], rep["c"], p["ci95"])
+        proposed += 1
+    record_property("relative_errors", errors)
+    assert proposed >= CUBIC_PROPOSED_AT_LEAST, proposed
 
 
 def test_clean_recordings_get_none_and_no_proposal(reports):

@@ -22,8 +22,8 @@ LOSS_SCALE = 3.0  # soft-L1 loss: residuals beyond 3 sigma count less than quadr
 @dataclass(frozen=True)
 class Param:
     """One fitted quantity. ``target`` is ``plant:NAME`` (a PlantParameters name), ``art:FIELD``
-    (a SensorArtefacts field), ``payload`` (kg added to the piston's mass) or ``force:J`` (the
-    coefficient of column J of :func:`fit`'s ``extra_force`` basis: a proposal's force term)."""
+    (a SensorArtefacts field), ``payload`` (kg added to the piston's mass) or ``term:J`` (coefficient
+    J of a proposal's term: :func:`fit`'s ``term_model``)."""
 
     name: str
     target: str
@@ -70,7 +70,7 @@ def apply_values(params, art: SensorArtefacts, values: dict, base_mass: float):
             arts[key] = float(v) if key != "position_lag_order" else int(v)
         elif kind == "payload":
             plant["mass"] = base_mass + float(v)
-        elif kind == "force":  # a force term's coefficient: the model's extra force (fit's extra_force), no parameter
+        elif kind == "term":  # a proposal term's coefficient: it changes the model (fit's term_model), no parameter
             continue
         else:  # pragma: no cover - a catalogue bug
             raise ValueError(f"unknown parameter target {prm.target!r}")
@@ -85,8 +85,8 @@ def current_value(params, art, prm: Param, base_mass: float) -> float:
         return float(params[key])
     if kind == "art":
         return float(getattr(art, key))
-    if kind == "force":
-        return 0.0  # a force term starts absent
+    if kind == "term":
+        return 0.0  # a proposal's term starts absent
     return float(params["mass"] - base_mass)
 
 
@@ -116,25 +116,23 @@ class FitResult:
 
 
 def fit(model: BalanceModel, params, art: SensorArtefacts, free, subsystems, span: str = "fit",
-        start=None, max_iter: int = 6, base_mass: float | None = None, extra_force=None) -> FitResult:
+        start=None, max_iter: int = 6, base_mass: float | None = None, term_model=None) -> FitResult:
     """Fit ``free`` (list of :class:`Param`) on ``span`` to the residuals of ``subsystems``.
 
-    ``extra_force`` (n x k array, N per unit coefficient, per sample of the recording): a force on the
-    piston ``extra_force @ c`` (:meth:`.model.BalanceModel.with_extra_force`), whose coefficients
-    ``c[j]`` are the ``free`` parameters with target ``force:j`` (a proposal's term fitted jointly
-    with the calibration)."""
+    ``term_model``: ``term_model(c) -> BalanceModel``, the model with a proposal's term of
+    coefficients ``c`` (an extra force, a corrected position), ``c[j]`` the ``free`` parameter with
+    target ``term:j`` (the term fitted jointly with the calibration)."""
     base_mass = params["mass"] if base_mass is None else base_mass
     free = list(free)
-    forces = [(int(p.target.partition(":")[2]), p) for p in free if p.target.startswith("force:")]
-    basis = None if extra_force is None else np.asarray(extra_force, float).reshape(model.n, -1)
+    terms = [(int(p.target.partition(":")[2]), p) for p in free if p.target.startswith("term:")]
 
     def model_of(vals):
-        if basis is None or not forces:
+        if term_model is None or not terms:
             return model
-        c = np.zeros(basis.shape[1])
-        for j, p in forces:
+        c = np.zeros(max(j for j, _ in terms) + 1)
+        for j, p in terms:
             c[j] = vals[p]
-        return model.with_extra_force(basis @ c)
+        return term_model(c)
 
     x_start = [current_value(params, art, p, base_mass) if start is None or start[i] is None else float(start[i])
                for i, p in enumerate(free)]

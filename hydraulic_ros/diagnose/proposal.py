@@ -8,18 +8,22 @@ sentence in plain words. A term enters its balance's model linearly:
 - **flows** (``hydraulic``): an extra flow into chamber 1 and/or 2, ``coefficient * basis`` m^3/s; its
   effect on the windowed pressure replay comes from the replay's own sensitivities
   (:meth:`.model.BalanceModel.hydraulic_flow_response`);
-- **forces** (``force``): an extra force on the piston, ``coefficient * basis`` N, which the
-  force-balance residual shows directly;
-- **position sensor** (``sensor``): the LVDT reads ``x + coefficient * basis(x)``; its effect on both
-  balances is computed by replaying them on the corrected position;
+- **forces** (``force``): an extra force on the piston, ``coefficient * basis`` N; the lightly damped
+  modes enter the force-balance residual directly, the static forces (velocity, position, pressure,
+  periodic terms) are put in the model and fitted jointly with the friction calibration
+  (:func:`joint_fit`);
+- **position sensor** (``sensor``): the LVDT reads ``x + coefficient * basis(x)``; both balances are
+  replayed on the corrected position, the coefficient fitted jointly with both balances' calibration
+  (:func:`joint_fit`);
 - **spool** (``valve``): the spool reads ``coefficient * basis`` V more than the valve model.
 
-The calibration directions are projected out of every column (a term the recalibration can mimic
-is no proposal). The selection is sparse: forward selection of at most :data:`MAX_TERMS` terms per
-balance, each kept only when it lowers the fit span's whitened chi-square by at least
-``SIGNIFICANT_GAIN``; a kept term is then judged on the **validation span** with the coefficient of
-the fit span (held-out chi-square gain, NRMSE before and after). The best one or two terms over all
-balances with a significant held-out gain are the proposal.
+The regression's columns have the calibration directions projected out (a term the recalibration
+can mimic is no proposal). The selection is sparse: forward selection of at most :data:`MAX_TERMS`
+terms per balance, each kept only when it lowers the fit span's whitened chi-square by at least
+``SIGNIFICANT_GAIN``; a joint term is kept on the same gain with the calibration re-fitted. A kept term
+is then judged on the **validation span** with the values of the fit span (held-out chi-square gain,
+NRMSE before and after). The best one or two terms over all balances with a significant held-out gain
+are the proposal.
 """
 from __future__ import annotations
 
@@ -41,6 +45,9 @@ MOVING = 2e-3  # m/s: a term that acts while sliding (sign of the velocity) is 0
 MODE_FREQUENCIES = tuple(float(f) for f in range(10, 101, 2))  # Hz scanned for a lightly damped mode
 MODE_DAMPING = (0.005, 0.02, 0.05)  # damping ratios scanned
 POSITION_PERIODS = (0.005, 0.01, 0.02, 0.04)  # m: periods of a force periodic in position
+SENSOR_ITERATIONS = 3  # fixed-point steps from the measured to the true position under a sensor term
+# (x = x_meas - c basis(x): a 2 mm cubic error 30 mm from mid-stroke changes its own basis by 20 %;
+# after three steps the change left is (2 mm * 3 / 30 mm)^3 of it)
 
 
 @dataclass(frozen=True)
@@ -63,9 +70,10 @@ class Term:
         a force or spool term) are a pair fitted together (sine and cosine); the coefficient
         reported is their amplitude.
     joint : bool
-        A static force term (in position, velocity, pressures): fitted jointly with the force
-        balance's calibration from the nominal friction, as a force in the model (:func:`joint_force_fit`),
-        with a constant force beside it (a spring's rest position) unless ``constant`` is the term itself.
+        A static force term (in position, velocity, pressures) or a position-sensor term: fitted jointly
+        with its balances' calibration from the nominal values, as a change of the model
+        (:func:`joint_fit`); a force term with a constant force beside it (a spring's rest position)
+        unless ``constant`` is the term itself.
     """
 
     name: str
@@ -168,7 +176,7 @@ def _library() -> tuple:
             t.append(Term(f"mode_{f:g}hz_{z:g}", "force", f"a lightly damped mode at {f:g} Hz (damping ratio {z:g}) "
                           "excited at each breakaway: part of the moving mass on a compliant coupling", "kg",
                           _mode_basis(f, z)))
-    t += [
+    sensor = [  # position-sensor terms: fitted jointly with the calibration (Term.joint)
         Term("position_gain", "sensor", "the position sensor reads off in proportion to the position", "",
              lambda s: s["x"] - s["x_mid"]),
         Term("position_quadratic", "sensor", "the position sensor reads off by the square of the position from "
@@ -177,6 +185,9 @@ def _library() -> tuple:
              "1/m^2", lambda s: (s["x"] - s["x_mid"]) ** 3),
         Term("position_lag", "sensor", "the position sensor lags the piston (reads off by a time constant times the "
              "velocity)", "s", lambda s: -s["v"]),
+    ]
+    t += [dataclasses.replace(x, joint=True) for x in sensor]
+    t += [
         Term("spool_offset", "valve", "the spool reads a constant more than the valve model", "V",
              lambda s: np.ones_like(s["u"])),
         Term("spool_gain", "valve", "the spool moves more than the valve model in proportion to the command", "",
@@ -239,14 +250,8 @@ def _raw_columns(ev, params, art, term: Term, sig: dict, span: str) -> list:
             ok = np.isfinite(f)
             r[ok] = b[sl][ok]
             cols.append({"force": r})
-        elif term.balance == "valve":
+        else:  # valve (the sensor terms are joint: joint_fit)
             cols.append({"x_v": b[sl].copy()})
-        else:  # sensor: x_meas = x + c basis -> replay on x_meas - eps basis
-            eps = 1e-6 / max(float(np.std(b)), 1e-12)
-            shifted = m.with_position(m.x_p - eps * b)
-            r0 = m.residuals(params, art, span, ("hydraulic", "force"))
-            r1 = shifted.residuals(params, art, span, ("hydraulic", "force"))
-            cols.append({c: -(r1[c] - r0[c]) / eps for c in r0})
     return cols
 
 
@@ -286,13 +291,14 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
                 "valve": ("valve",)}[balance]
         chans = channels_of(subs)
         terms = [t for t in LIBRARY if t.balance == balance and not t.joint]
-        if balance == "force":  # the static force terms: each fitted jointly with the calibration
-            for t in (t for t in LIBRARY if t.joint):
-                p = joint_force_fit(ev, params, art, t, sig, base_eval)
-                if p is not None:
-                    found.append(p)
-                    say(f"diagnose: proposal: force balance, {t.words}: coefficient {p.coefficient:.4g} {t.unit} "
-                        f"(with the calibration re-fitted), held-out gain {p.heldout_chi2_gain:.0f}")
+        for t in (t for t in LIBRARY if t.joint and t.balance == balance):  # each fitted jointly with the calibration
+            p = joint_fit(ev, params, art, t, sig, base_eval)
+            if p is not None:
+                found.append(p)
+                say(f"diagnose: proposal: {balance} balance, {t.words}: coefficient {p.coefficient:.4g} {t.unit} "
+                    f"(with the calibration re-fitted), held-out gain {p.heldout_chi2_gain:.0f}")
+        if not terms:
+            continue
         proj = CalibrationProjection(m, params, art, ev.calibration_params(subs), subs, ev.base_mass)
         y = proj.project(_vector(ev, params, art, {c: fit_res[c] for c in chans}))
         cols = {}
@@ -329,20 +335,22 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
     return [p for p in found if p.heldout_chi2_gain >= SIGNIFICANT_GAIN][:MAX_TERMS]
 
 
-def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
-    """One static force term fitted jointly with the force balance's calibration, as a force in the
-    model; the Proposal if it is significant on the fit span and its coefficient's interval excludes 0.
+def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
+    """One ``joint`` term (a static force or a position-sensor term) fitted jointly with its balances'
+    calibration as a change of the model; the Proposal if it is significant on the fit span and its
+    coefficient's interval excludes 0.
 
-    Why not a column of the regression: the calibrated friction takes up a force of the position or
-    the pressures over the positions and speeds the fit span visits (a 3000 N/m load spring: the
-    viscous coefficient 2.6 times the truth, the regression's spring column then gaining 0), and the
-    LuGre bristles carry any force while the piston sticks (a force added to the residual, not to
-    the model, misfits every stick). So the term is a force on the piston in the model
+    Why not a column of the regression: the calibration fitted without the term can have taken it up
+    (a 3000 N/m load spring: the viscous coefficient 2.9 times the truth, the regression's spring
+    column then gaining 0), and a linear term about that calibration cannot move it back; and the
+    LuGre bristles carry any force while the piston sticks (a force added to the residual, not to the
+    model, misfits every stick). So a force term is a force on the piston in the model
     (:meth:`.model.BalanceModel.with_extra_force`, the bristle states estimated with it), beside a
-    constant force (a spring's rest position, unless the term is the constant), its coefficients and
-    the calibration (alpha0, alpha1, alpha2, sigma1) fitted together on the fit span from the nominal
-    friction, as the baseline's calibration was. It is judged on the validation span with those
-    values against the baseline (:meth:`.evaluation.Evaluator.heldout`).
+    constant force (a spring's rest position, unless the term is the constant), fitted with the force
+    balance's calibration (alpha0, alpha1, alpha2, sigma1); a sensor term corrects the measured
+    position before both balances (:meth:`.model.BalanceModel.with_position`), fitted with both
+    balances' calibration. Both start from the nominal calibration, as the baseline's did, and are
+    judged on the validation span with the values found, against ``params``.
 
     Parameters
     ----------
@@ -351,7 +359,7 @@ def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
     params, art : PlantParameters, SensorArtefacts
         The model whose residual is explained (its other effects stay as they are).
     term : Term
-        A ``joint`` force term.
+        A ``joint`` term.
     sig : dict
         :func:`signals`.
     base_eval : dict
@@ -360,7 +368,7 @@ def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
     Returns
     -------
     Proposal or None
-        ``fitted_with``: the constant force [N] and the re-fitted calibration.
+        ``fitted_with``: the constant force [N] (force terms) and the re-fitted calibration.
     """
     from .evaluation import CALIBRATION_ITERATIONS
     from .fitting import Param, apply_values, fit
@@ -368,20 +376,34 @@ def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
     m = ev.model
     B = np.asarray(term.basis(sig), float).reshape(m.n, -1)
     n_term = B.shape[1]
-    if not term.constant:
-        B = np.concatenate([B, np.ones((m.n, 1))], axis=1)
-    coefs = [Param(f"{term.name}[{j}]", f"force:{j}", term.unit if j < n_term else "N", -1e15, 1e15,
-                   1.0 / max(float(np.sqrt(np.mean(B[:, j] ** 2))), 1e-12)) for j in range(B.shape[1])]  # 1 N rms a step
-    cal = ev.calibration_params(("force",))
+    if term.balance == "force":
+        if not term.constant:
+            B = np.concatenate([B, np.ones((m.n, 1))], axis=1)
+        subs, step = ("force",), 1.0  # a unit of the fit's step: 1 N rms of force
+
+        def term_model(c):
+            return m.with_extra_force(B @ c)
+    else:  # the LVDT reads x + c basis(x): the balances on the true x, x_meas - c basis(x) solved by iteration
+        subs, step = ("hydraulic", "force"), 1e-3  # 1 mm rms of position error
+
+        def term_model(c):
+            xs = sig["x"]  # the smoothed measured position; its true value, the basis at it
+            for _ in range(SENSOR_ITERATIONS):
+                err = np.asarray(term.basis({**sig, "x": xs}), float).reshape(m.n, -1) @ c
+                xs = sig["x"] - err
+            return m.with_position(m.x_p - err)
+    coefs = [Param(f"{term.name}[{j}]", f"term:{j}", term.unit if j < n_term else "N", -1e15, 1e15,
+                   step / max(float(np.sqrt(np.mean(B[:, j] ** 2))), 1e-12)) for j in range(B.shape[1])]
+    cal = ev.calibration_params(subs)
     start, _ = apply_values(params, art, {p: ev.nominal[p.name] for p in cal}, ev.base_mass)
-    r = fit(m, start, art, cal + coefs, ("force",), max_iter=CALIBRATION_ITERATIONS, base_mass=ev.base_mass,
-            extra_force=B)
+    r = fit(m, start, art, cal + coefs, subs, max_iter=CALIBRATION_ITERATIONS, base_mass=ev.base_mass,
+            term_model=term_model)
     ev.evaluations += r.nfev
-    F = B @ np.array([r.values[p] for p in coefs])
-    fitted = m.with_extra_force(F)
+    fitted = term_model(np.array([r.values[p] for p in coefs]))
+    chans = channels_of(subs)
 
     def chi2(model, pp, span):
-        v = _vector(ev, pp, art, model.residuals(pp, art, span, ("force",)))
+        v = _vector(ev, pp, art, model.residuals(pp, art, span, subs))
         return float(v @ v)
 
     if chi2(m, params, "fit") - chi2(fitted, r.params, "fit") < SIGNIFICANT_GAIN:
@@ -398,21 +420,21 @@ def joint_force_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
     if ci[0] <= 0.0 <= ci[1]:
         return None
     val_res = base_eval["res"]
-    after = {"force": fitted.residuals(r.params, art, "val", ("force",))["force"]}
-    stats_b = {"force": ev.channel_statistics("force", val_res["force"])}
-    stats_a = {"force": ev.channel_statistics("force", after["force"])}
+    after = fitted.residuals(r.params, art, "val", subs)
+    stats_b = {ch: ev.channel_statistics(ch, val_res[ch]) for ch in chans}
+    stats_a = {ch: ev.channel_statistics(ch, after[ch]) for ch in chans}
     full = dict(val_res)
     full.update(after)
     before_fit = ev.nrmse(val_res, params)
     after_fit = ev.nrmse(full, r.params)
     with_ = {p.name: float(r.values[p]) for p in cal}
-    if not term.constant:
+    if term.balance == "force" and not term.constant:
         with_["constant_force_N"] = float(r.values[coefs[-1]])
-    return Proposal(balance="force", term=term.name, words=term.words, unit=term.unit, coefficient=value, ci95=ci,
-                    heldout_chi2_gain=float(stats_b["force"]["chi2"] - stats_a["force"]["chi2"]),
-                    fit_before={"force": before_fit["force"]}, fit_after={"force": after_fit["force"]},
-                    block_ratio_before={"force": stats_b["force"]["block_ratio"]},
-                    block_ratio_after={"force": stats_a["force"]["block_ratio"]}, fitted_with=with_)
+    return Proposal(balance=term.balance, term=term.name, words=term.words, unit=term.unit, coefficient=value,
+                    ci95=ci, heldout_chi2_gain=float(sum(stats_b[ch]["chi2"] - stats_a[ch]["chi2"] for ch in chans)),
+                    fit_before={ch: before_fit[ch] for ch in chans}, fit_after={ch: after_fit[ch] for ch in chans},
+                    block_ratio_before={ch: stats_b[ch]["block_ratio"] for ch in chans},
+                    block_ratio_after={ch: stats_a[ch]["block_ratio"] for ch in chans}, fitted_with=with_)
 
 
 def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out):
