@@ -100,3 +100,18 @@ def test_nothing_hidden_changes_nothing(cycles):
     b, a = r.before["sine"]["rms_error_m"], r.after["sine"]["rms_error_m"]
     assert b <= 17e-6  # the passive plant tracks to ~15 um
     assert abs(a - b) <= 6e-6, (b, a)  # within the sensor noise (x_p 5 um std)
+
+
+def test_cycle_judges_both_runs_on_the_position_with_the_loaded_lvdt_correction():
+    """What the graph cycle judges tracking on: nothing of the position sensor loaded -> the measured
+    position; a loaded LVDT nonlinearity (q -0.6 1/m about 0.07 m, s07's) -> the measured position with it
+    undone, so a piston truly at 0.09 m, read 0.08976 m, is judged at 0.09 m (before and after alike)."""
+    from hydraulic_ros.cli.close_loop import judged_position
+
+    assert judged_position({}) is None
+    assert judged_position({"valve_null_bias": {"old": 0.0, "new": 0.12}}) is None
+    art = judged_position({"position_sensor_quadratic": {"old": 0.0, "new": -0.6},
+                           "position_sensor_centre": {"old": 0.07, "new": 0.07}})
+    measured = 0.09 - 0.6 * (0.09 - 0.07) ** 2
+    assert measured == pytest.approx(0.08976, abs=1e-12)
+    assert art.true_position(measured) == pytest.approx(0.09, abs=1e-12)
