@@ -490,7 +490,7 @@ def load_coupling_force(P, x, v, a, dt: float) -> np.ndarray:
         return np.zeros_like(x)
     w = 2.0 * np.pi * P[IDX_LOAD_F]
     c = 2.0 * P[IDX_LOAD_Z] * w
-    phi, g1, g2 = (m.copy() for m in _coupling_hold_matrices(float(w), float(c), float(dt)))
+    phi, g1, g2 = _coupling_hold_matrices(float(w), float(c), float(dt))
     u = np.stack([x, v, np.full_like(x, P[IDX_G])], axis=1)
     xl = _first_order_hold(np.ascontiguousarray(phi), np.ascontiguousarray(g1 - g2), np.ascontiguousarray(g2),
                            np.ascontiguousarray(u), np.array([x[0] - P[IDX_G] / (w * w), v[0]]))
@@ -502,8 +502,8 @@ def load_coupling_force(P, x, v, a, dt: float) -> np.ndarray:
 def _coupling_hold_matrices(w: float, c: float, dt: float):
     """The coupling's discrete first-order-hold matrices (phi, g1, g2) for ``x_L'' = w^2 (x - x_L) +
     c (v - v_L) - g`` over one sample ``dt`` (block matrix exponential); cached: a diagnosis asks for
-    the same coupling hundreds of times (the load's frequency scan, the fits' Jacobians). Callers copy
-    what they change."""
+    the same coupling hundreds of times (the load's frequency scan, the fits' Jacobians). Shared
+    arrays: read them, never write them."""
     A = np.array([[0.0, 1.0], [-w * w, -c]])
     B = np.array([[0.0, 0.0, 0.0], [w * w, c, -1.0]])  # inputs (x, v, g)
     M = np.zeros((8, 8))
@@ -511,7 +511,10 @@ def _coupling_hold_matrices(w: float, c: float, dt: float):
     M[:2, 2:5] = B * dt
     M[2:5, 5:8] = np.eye(3)
     F = expm(M)
-    return F[:2, :2].copy(), F[:2, 2:5].copy(), F[:2, 5:8].copy()
+    phi, g1, g2 = F[:2, :2].copy(), F[:2, 2:5].copy(), F[:2, 5:8].copy()
+    for arr in (phi, g1, g2):
+        arr.flags.writeable = False  # a write would change every later caller's coupling
+    return phi, g1, g2
 
 
 @njit(cache=True)

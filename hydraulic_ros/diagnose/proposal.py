@@ -291,8 +291,9 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
                 "valve": ("valve",)}[balance]
         chans = channels_of(subs)
         terms = [t for t in LIBRARY if t.balance == balance and not t.joint]
+        base_fit = _vector(ev, params, art, {c: fit_res[c] for c in chans})
         for t in (t for t in LIBRARY if t.joint and t.balance == balance):  # each fitted jointly with the calibration
-            p = joint_fit(ev, params, art, t, sig, base_eval)
+            p = joint_fit(ev, params, art, t, sig, base_eval, float(base_fit @ base_fit))
             if p is not None:
                 found.append(p)
                 say(f"diagnose: proposal: {balance} balance, {t.words}: coefficient {p.coefficient:.4g} {t.unit} "
@@ -300,7 +301,7 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
         if not terms:
             continue
         proj = CalibrationProjection(m, params, art, ev.calibration_params(subs), subs, ev.base_mass)
-        y = proj.project(_vector(ev, params, art, {c: fit_res[c] for c in chans}))
+        y = proj.project(base_fit)
         cols = {}
         for t in terms:
             cs = _columns(ev, params, art, t, sig, "fit", left_out["fit"])
@@ -335,7 +336,7 @@ def propose(ev, params, art, base_eval: dict, log=None) -> list:
     return [p for p in found if p.heldout_chi2_gain >= SIGNIFICANT_GAIN][:MAX_TERMS]
 
 
-def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
+def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict, fit_chi2: float):
     """One ``joint`` term (a static force or a position-sensor term) fitted jointly with its balances'
     calibration as a change of the model; the Proposal if it is significant on the fit span and its
     coefficient's interval excludes 0.
@@ -364,6 +365,8 @@ def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
         :func:`signals`.
     base_eval : dict
         ``params``' held-out evaluation.
+    fit_chi2 : float
+        ``params``' whitened chi-square on the fit span, over the term's balances.
 
     Returns
     -------
@@ -402,11 +405,8 @@ def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
     fitted = term_model(np.array([r.values[p] for p in coefs]))
     chans = channels_of(subs)
 
-    def chi2(model, pp, span):
-        v = _vector(ev, pp, art, model.residuals(pp, art, span, subs))
-        return float(v @ v)
-
-    if chi2(m, params, "fit") - chi2(fitted, r.params, "fit") < SIGNIFICANT_GAIN:
+    v = _vector(ev, r.params, art, fitted.residuals(r.params, art, "fit", subs))
+    if fit_chi2 - float(v @ v) < SIGNIFICANT_GAIN:
         return None
     c = np.array([r.values[p] for p in coefs[:n_term]])
     lo_hi = [r.ci95.get(p, (-math.inf, math.inf)) for p in coefs[:n_term]]
@@ -419,22 +419,30 @@ def joint_fit(ev, params, art, term: Term, sig: dict, base_eval: dict):
         ci = [float(lo_hi[0][0]), float(lo_hi[0][1])]
     if ci[0] <= 0.0 <= ci[1]:
         return None
-    val_res = base_eval["res"]
-    after = fitted.residuals(r.params, art, "val", subs)
-    stats_b = {ch: ev.channel_statistics(ch, val_res[ch]) for ch in chans}
-    stats_a = {ch: ev.channel_statistics(ch, after[ch]) for ch in chans}
-    full = dict(val_res)
-    full.update(after)
-    before_fit = ev.nrmse(val_res, params)
-    after_fit = ev.nrmse(full, r.params)
     with_ = {p.name: float(r.values[p]) for p in cal}
     if term.balance == "force" and not term.constant:
         with_["constant_force_N"] = float(r.values[coefs[-1]])
-    return Proposal(balance=term.balance, term=term.name, words=term.words, unit=term.unit, coefficient=value,
-                    ci95=ci, heldout_chi2_gain=float(sum(stats_b[ch]["chi2"] - stats_a[ch]["chi2"] for ch in chans)),
-                    fit_before={ch: before_fit[ch] for ch in chans}, fit_after={ch: after_fit[ch] for ch in chans},
-                    block_ratio_before={ch: stats_b[ch]["block_ratio"] for ch in chans},
-                    block_ratio_after={ch: stats_a[ch]["block_ratio"] for ch in chans}, fitted_with=with_)
+    return _heldout_proposal(ev, term, chans, base_eval, fitted.residuals(r.params, art, "val", subs), params,
+                             r.params, value, ci, with_)
+
+
+def _heldout_proposal(ev, term, chans, base_eval, after, params, params_after, value, ci, fitted_with=None):
+    """The Proposal of a term whose model leaves ``after`` (channel -> validation-span residual) on the
+    channels ``chans``: its held-out chi-square gain and block ratios against ``base_eval``, and the
+    NRMSE before (``params``) and after (``params_after``, the other channels as before)."""
+    val_res = base_eval["res"]
+    stats_b = {c: ev.channel_statistics(c, val_res[c]) for c in chans}
+    stats_a = {c: ev.channel_statistics(c, after[c]) for c in chans}
+    full = dict(val_res)
+    full.update(after)
+    before_fit = ev.nrmse(val_res, params)
+    after_fit = ev.nrmse(full, params_after)
+    return Proposal(balance="hydraulic p1/p2" if term.balance == "hydraulic" else term.balance, term=term.name,
+                    words=term.words, unit=term.unit, coefficient=value, ci95=ci,
+                    heldout_chi2_gain=float(sum(stats_b[c]["chi2"] - stats_a[c]["chi2"] for c in chans)),
+                    fit_before={c: before_fit[c] for c in chans}, fit_after={c: after_fit[c] for c in chans},
+                    block_ratio_before={c: stats_b[c]["block_ratio"] for c in chans},
+                    block_ratio_after={c: stats_a[c]["block_ratio"] for c in chans}, fitted_with=fitted_with or {})
 
 
 def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out):
@@ -445,14 +453,6 @@ def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out
     dof = max(y.size - X.shape[1], 1)
     s2 = max(float(r @ r) / dof, 1.0)
     cov = np.linalg.pinv(X.T @ X) * s2
-    val_cols = _columns(ev, params, art, term, sig, "val", left_out)
-    after = {}
-    for c in chans:
-        pred = sum(k * col.get(c, 0.0) for k, col in zip(coef, val_cols))
-        after[c] = np.asarray(val_res[c]) - pred
-    stats_b = {c: ev.channel_statistics(c, val_res[c]) for c in chans}
-    stats_a = {c: ev.channel_statistics(c, after[c]) for c in chans}
-    gain = float(sum(stats_b[c]["chi2"] - stats_a[c]["chi2"] for c in chans))
     if X.shape[1] == 2:  # a sine/cosine pair: the amplitude
         amp = float(np.hypot(*coef))
         se = float(np.sqrt(max((coef @ cov @ coef) / max(amp * amp, 1e-300), 0.0)))
@@ -463,15 +463,6 @@ def _judge(ev, params, art, term, sig, y, X, chans, val_res, base_eval, left_out
         ci = [value - 1.96 * se, value + 1.96 * se]
     if ci[0] <= 0.0 <= ci[1]:
         return None
-    full = dict(base_eval["res"])
-    full.update(after)
-    before_fit = ev.nrmse(base_eval["res"], params)
-    after_fit = ev.nrmse(full, params)
-    balance = term.balance
-    if balance == "hydraulic":
-        balance = "hydraulic p1/p2"
-    return Proposal(balance=balance, term=term.name, words=term.words, unit=term.unit, coefficient=value, ci95=ci,
-                    heldout_chi2_gain=gain, fit_before={c: before_fit[c] for c in chans},
-                    fit_after={c: after_fit[c] for c in chans},
-                    block_ratio_before={c: stats_b[c]["block_ratio"] for c in chans},
-                    block_ratio_after={c: stats_a[c]["block_ratio"] for c in chans})
+    val_cols = _columns(ev, params, art, term, sig, "val", left_out)
+    after = {c: np.asarray(val_res[c]) - sum(k * col.get(c, 0.0) for k, col in zip(coef, val_cols)) for c in chans}
+    return _heldout_proposal(ev, term, chans, base_eval, after, params, params, value, ci)
